@@ -1,0 +1,41 @@
+# r3pm_core is a set of small static libraries, one per concept folder, so that a
+# change in one stage recompiles only that stage; PCL headers stay inside r3pm_refine.
+function(r3pm_core_library name folder)
+  file(GLOB_RECURSE _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${folder}/*.cpp)
+  add_library(${name} STATIC ${_srcs})
+  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(${name} PRIVATE r3pm_flags)
+  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endfunction()
+
+r3pm_core_library(r3pm_common common)
+target_link_libraries(r3pm_common PUBLIC Eigen3::Eigen Threads::Threads spdlog::spdlog)
+
+r3pm_core_library(r3pm_io io)
+target_link_libraries(r3pm_io PUBLIC r3pm_common PRIVATE ZLIB::ZLIB)
+
+r3pm_core_library(r3pm_geometry geometry)
+target_link_libraries(r3pm_geometry PUBLIC r3pm_common)
+
+r3pm_core_library(r3pm_metrics metrics)
+target_link_libraries(r3pm_metrics PUBLIC r3pm_geometry)
+
+r3pm_core_library(r3pm_net net)
+target_link_libraries(r3pm_net PUBLIC r3pm_common r3pm_geometry)
+
+r3pm_core_library(r3pm_synth synth)
+target_link_libraries(r3pm_synth PUBLIC r3pm_common r3pm_geometry r3pm_io)
+
+# The only library that sees PCL. PCL's own includes come as SYSTEM so that its
+# warnings do not fail our -Werror build.
+find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search registration features filters sample_consensus)
+r3pm_core_library(r3pm_refine refine)
+target_include_directories(r3pm_refine SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(r3pm_refine PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(r3pm_refine PUBLIC r3pm_common r3pm_geometry PRIVATE ${PCL_LIBRARIES})
+
+r3pm_core_library(r3pm_pipeline pipeline)
+target_link_libraries(r3pm_pipeline PUBLIC r3pm_common r3pm_io r3pm_geometry r3pm_metrics r3pm_net r3pm_refine)
+
+add_library(r3pm_core INTERFACE)
+target_link_libraries(r3pm_core INTERFACE r3pm_pipeline r3pm_synth)

@@ -1,0 +1,85 @@
+#pragma once
+// The CAD models a registrar matches against, loaded once and kept in memory:
+// per model its normalization, the network's cached features, the dense cloud
+// and KD-tree used for the quality figures, and the GICP target. Immutable after
+// loading; shared read-only by every request.
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "r3pm/common/types.h"
+#include "r3pm/geometry/kdtree.h"
+#include "r3pm/pipeline/units.h"
+#include "r3pm/refine/fine_registration.h"
+
+namespace r3pm {
+
+class R3pmNet;
+
+struct CadLibrarySettings {
+  Eigen::Index network_points = 512;      // M: CAD points the network matches against
+  Eigen::Index fine_points = 4096;        // GICP target points
+  Eigen::Index evaluation_points = 8192;  // dense cloud for fitness / RMSE / Chamfer
+  uint64_t seed = 0;                      // surface sampling seed
+  LengthUnit unit = LengthUnit::kMillimetre;  // unit of the CAD files (overridden by a manifest)
+  FineSettings fine;                      // covariance neighbours for the GICP targets
+  int threads = 1;                        // threads used while loading
+};
+
+struct CadModel {
+  std::string id;                  // file stem
+  std::filesystem::path source;    // file it came from ("" when added in code)
+  LengthUnit unit = LengthUnit::kMillimetre;
+  Similarity normalization;        // CAD units -> unit sphere around the centroid
+  float bounding_box_diagonal = 0; // CAD units
+  Eigen::Index mesh_triangles = 0; // 0 for CAD models given as clouds
+
+  Points evaluation_points;        // CAD units
+  KdTree evaluation_tree;          // on evaluation_points
+  Points network_points;           // normalized
+  Eigen::MatrixXf network_features;  // D x M, phi(network_points); empty without a network
+  Points fine_points;              // normalized
+  std::shared_ptr<const FineTarget> fine_target;
+};
+
+// A problem with one file of a directory; the rest still loads.
+struct CadLoadProblem {
+  std::filesystem::path file;
+  std::string reason;
+};
+
+class CadLibrary {
+ public:
+  // Samples a mesh (or takes a cloud) and caches everything a request needs.
+  // `net` may be null (then only coarse = none works). Throws on empty input.
+  static std::shared_ptr<const CadModel> BuildModel(std::string id, const PointCloud& surface,
+                                                    Eigen::Index mesh_triangles,
+                                                    const R3pmNet* net,
+                                                    const CadLibrarySettings& settings);
+  static std::shared_ptr<const CadModel> BuildModel(std::string id, const TriangleMesh& mesh,
+                                                    const R3pmNet* net,
+                                                    const CadLibrarySettings& settings);
+
+  // Loads every .stl/.obj/.off/.ply (meshes; PLY/PCD/XYZ clouds too) in `dir`
+  // (not recursive). A `units.txt` file or `settings.unit` gives the unit.
+  // Unreadable files, empty meshes and duplicate ids are reported in problems();
+  // a directory that is missing or yields no model throws.
+  static CadLibrary LoadDirectory(const std::filesystem::path& dir, const R3pmNet* net,
+                                  const CadLibrarySettings& settings = {});
+
+  void Add(std::shared_ptr<const CadModel> model);  // throws on a duplicate id
+  const CadModel* Find(const std::string& id) const;
+  const CadModel& Get(const std::string& id) const;  // throws kNotFound naming the id
+  std::vector<std::string> ids() const;
+  size_t size() const { return models_.size(); }
+  const std::vector<CadLoadProblem>& problems() const { return problems_; }
+
+ private:
+  std::map<std::string, std::shared_ptr<const CadModel>> models_;
+  std::vector<CadLoadProblem> problems_;
+};
+
+}  // namespace r3pm

@@ -1,0 +1,92 @@
+#pragma once
+// The registration pipeline of ARCHITECTURE §2, steps 2-6: preprocess the scan,
+// coarse alignment with R3PM-Net, fine alignment with GICP, back to the scan's
+// units, quality figures. Thread-safe and stateless per call: one Registrar
+// serves every worker of a server.
+
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "r3pm/common/types.h"
+#include "r3pm/geometry/preprocess.h"
+#include "r3pm/metrics/metrics.h"
+#include "r3pm/net/r3pm_net.h"
+#include "r3pm/pipeline/cad_library.h"
+#include "r3pm/refine/fine_registration.h"
+
+namespace r3pm {
+
+enum class CoarseMethod { kNone, kR3pm };
+const char* ToString(CoarseMethod method);
+CoarseMethod CoarseMethodFromString(const std::string& text);  // "r3pm" | "none"
+
+// Options of one request; every default is what the service uses when a client
+// sends nothing.
+struct RegistrationOptions {
+  CoarseMethod coarse = CoarseMethod::kR3pm;
+  int iterations = 5;                  // K coarse iterations (1..50); 3+ are needed, 5 is the paper's
+  Eigen::Index points = 512;           // N source points for the network (16..8192)
+  Eigen::Index fine_points = 1024;     // source points for GICP
+  Eigen::Index evaluation_points = 8192;  // scan points scored by the quality figures
+  FineSettings fine;                   // method gicp|icp|none and its settings (normalized units)
+  std::optional<double> tolerance;     // tau in scan units; default 1 % of the CAD bbox diagonal
+  uint64_t seed = 0;                   // subsampling seed: same seed + input -> same result
+  // Factor converting scan coordinates into CAD units (1 = same unit).
+  double scan_to_cad_scale = 1.0;
+  // An initial scan -> CAD pose in scan units (e.g. the fixture's nominal pose).
+  // Without it the scan is centroid-aligned to the CAD model first.
+  std::optional<Eigen::Matrix4d> initial_guess;
+  int threads = 1;                     // explicit thread budget of this call
+};
+
+// Throws r3pm::Error (kInvalidArgument) naming the first option out of range.
+void ValidateOptions(const RegistrationOptions& options);
+
+enum class Stage { kPreprocess, kCoarse, kFine, kEvaluate };
+const char* ToString(Stage stage);
+
+// Called before each stage; may throw (e.g. r3pm::Error kDeadlineExceeded or
+// kCancelled) to abandon the request between stages.
+using StageHook = std::function<void(Stage)>;
+
+struct StageTimes {
+  double preprocess_ms = 0, coarse_ms = 0, fine_ms = 0, evaluate_ms = 0, total_ms = 0;
+};
+
+struct RegistrationResult {
+  std::string cad_id;
+  Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // scan -> CAD frame, in scan units
+  AlignmentQuality quality;            // distances in scan units
+  Eigen::Index points_received = 0;
+  Eigen::Index non_finite_dropped = 0;
+  Eigen::Index points_used = 0;        // points that entered the network (or GICP with coarse none)
+  StageTimes times;
+  CoarseResult coarse;                 // diagnostics, normalized units
+  FineResult fine;                     // diagnostics, normalized units
+};
+
+// The fewest valid scan points a request may have.
+inline constexpr Eigen::Index kMinScanPoints = 16;
+
+class Registrar {
+ public:
+  // `net` may be null: then only CoarseMethod::kNone is available.
+  explicit Registrar(std::shared_ptr<const R3pmNet> net);
+
+  // Registers `scan` (any units; non-finite points are dropped and counted) to `cad`.
+  // `workspace` holds reusable scratch memory (one per worker); may be null.
+  RegistrationResult Register(const PointCloud& scan, const CadModel& cad,
+                              const RegistrationOptions& options,
+                              NetWorkspace* workspace = nullptr,
+                              const StageHook& hook = {}) const;
+
+  const R3pmNet* net() const { return net_.get(); }
+
+ private:
+  std::shared_ptr<const R3pmNet> net_;
+};
+
+}  // namespace r3pm

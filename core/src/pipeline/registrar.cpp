@@ -1,0 +1,162 @@
+#include "r3pm/pipeline/registrar.h"
+
+#include <Eigen/SVD>
+
+#include "r3pm/common/error.h"
+#include "r3pm/common/stopwatch.h"
+#include "r3pm/geometry/preprocess.h"
+
+namespace r3pm {
+namespace {
+
+// Salts so that the three scan subsets are drawn independently from one seed.
+constexpr uint64_t kNetworkSalt = 0x6e6574;
+constexpr uint64_t kFineSalt = 0x66696e;
+constexpr uint64_t kEvaluationSalt = 0x65766c;
+
+Eigen::Matrix4d ScaleMatrix(double s) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() *= s;
+  return m;
+}
+
+Eigen::Matrix4d SimilarityMatrix(const Similarity& sim) {
+  Eigen::Matrix4d m = ScaleMatrix(sim.scale);
+  m.topRightCorner<3, 1>() = sim.translation.cast<double>();
+  return m;
+}
+
+// Products of scales and rotations drift from SO(3) in the last bits; project back
+// so that callers always get an exactly rigid transform.
+Eigen::Matrix4d ProjectToRigid(const Eigen::Matrix4d& m) {
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(m.topLeftCorner<3, 3>(), Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+  Eigen::Matrix4d out = m;
+  out.topLeftCorner<3, 3>() = svd.matrixU() * d * svd.matrixV().transpose();
+  out.row(3) << 0, 0, 0, 1;
+  return out;
+}
+
+Points Transform(const Eigen::Matrix4d& t, const Points& p) {
+  const Eigen::Matrix3f r = t.topLeftCorner<3, 3>().cast<float>();
+  const Eigen::Vector3f v = t.topRightCorner<3, 1>().cast<float>();
+  return (r * p).colwise() + v;
+}
+
+// Bigger scans are thinned at random before farthest-point sampling, which is
+// O(n * N) and would otherwise dominate the request on million-point scans.
+PointCloud SubsampleForNetwork(const PointCloud& cloud, Eigen::Index n, uint64_t seed) {
+  constexpr Eigen::Index kFarthestPoolFactor = 8;
+  if (cloud.size() > kFarthestPoolFactor * n) {
+    return Subsample(Subsample(cloud, kFarthestPoolFactor * n, SubsampleMethod::kRandom, seed), n,
+                     SubsampleMethod::kFarthest, seed);
+  }
+  return Subsample(cloud, n, SubsampleMethod::kFarthest, seed);
+}
+
+}  // namespace
+
+Registrar::Registrar(std::shared_ptr<const R3pmNet> net) : net_(std::move(net)) {}
+
+RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& cad,
+                                       const RegistrationOptions& options, NetWorkspace* workspace,
+                                       const StageHook& hook) const {
+  ValidateOptions(options);
+  if (options.coarse == CoarseMethod::kR3pm && (net_ == nullptr || cad.network_features.size() == 0))
+    throw Error(ErrorCode::kFailedPrecondition,
+                "coarse method r3pm needs a network and CAD features; none loaded for '" + cad.id + "'");
+  if (options.fine.method != FineMethod::kNone && cad.fine_target == nullptr)
+    throw Error(ErrorCode::kFailedPrecondition, "CAD model '" + cad.id + "' has no fine-registration target");
+  auto enter = [&](Stage stage) {
+    if (hook) hook(stage);
+  };
+  const Stopwatch total;
+  RegistrationResult result;
+  result.cad_id = cad.id;
+  result.points_received = scan.size();
+
+  // 2. Preprocess: drop non-finite points, bring the scan into the CAD model's
+  // normalized frame (unit conversion, optional initial guess, normalization,
+  // centroid alignment), subsample for each stage.
+  enter(Stage::kPreprocess);
+  Stopwatch watch;
+  PointCloud valid;
+  valid.points = scan.points;
+  result.non_finite_dropped = DropNonFinite(valid);
+  if (valid.size() < kMinScanPoints)
+    throw Error(ErrorCode::kFailedPrecondition,
+                "scan has " + std::to_string(valid.size()) + " valid points (" +
+                    std::to_string(result.non_finite_dropped) + " non-finite dropped of " +
+                    std::to_string(result.points_received) + "); at least " +
+                    std::to_string(kMinScanPoints) + " are needed");
+  const double s = options.scan_to_cad_scale;
+  // pre: scan units -> normalized CAD frame, a similarity.
+  Eigen::Matrix4d pre = ScaleMatrix(s);
+  if (options.initial_guess) {
+    Eigen::Matrix4d guess = *options.initial_guess;  // scan units -> CAD frame in scan units
+    pre = ScaleMatrix(s) * guess;
+  }
+  pre = SimilarityMatrix(cad.normalization) * pre;
+  if (!options.initial_guess) {
+    const Eigen::Vector3f c = Centroid(Transform(pre, valid.points));
+    Eigen::Matrix4d shift = Eigen::Matrix4d::Identity();
+    shift.topRightCorner<3, 1>() = -c.cast<double>();
+    pre = shift * pre;
+  }
+  PointCloud normalized;
+  normalized.points = Transform(pre, valid.points);
+  const PointCloud network_source = SubsampleForNetwork(normalized, options.points, options.seed ^ kNetworkSalt);
+  const PointCloud fine_source =
+      Subsample(normalized, options.fine_points, SubsampleMethod::kRandom, options.seed ^ kFineSalt);
+  const PointCloud evaluation_source =
+      Subsample(valid, options.evaluation_points, SubsampleMethod::kRandom, options.seed ^ kEvaluationSalt);
+  result.points_used = options.coarse == CoarseMethod::kR3pm ? network_source.size() : fine_source.size();
+  result.times.preprocess_ms = watch.ElapsedMs();
+
+  // 3. Coarse: R3PM-Net, K iterations of match + weighted Kabsch.
+  Eigen::Matrix4f estimate = Eigen::Matrix4f::Identity();
+  enter(Stage::kCoarse);
+  watch.Restart();
+  if (options.coarse == CoarseMethod::kR3pm) {
+    NetWorkspace local;
+    result.coarse = net_->Register(network_source.points, cad.network_points, cad.network_features,
+                                   options.iterations, workspace ? *workspace : local, options.threads);
+    estimate = result.coarse.transform;
+  }
+  result.times.coarse_ms = watch.ElapsedMs();
+
+  // 4. Fine: GICP (or ICP) from the coarse estimate.
+  enter(Stage::kFine);
+  watch.Restart();
+  if (options.fine.method != FineMethod::kNone) {
+    result.fine = RefineAlignment(fine_source.points, *cad.fine_target, estimate, options.fine);
+    estimate = result.fine.transform;
+  } else {
+    result.fine.transform = estimate;
+  }
+  result.times.fine_ms = watch.ElapsedMs();
+
+  // 5. Back to the scan's units: scan -> CAD (CAD units) is N^-1 * estimate * pre;
+  // dividing by s expresses the CAD frame in scan units.
+  const Eigen::Matrix4d to_cad = SimilarityMatrix(cad.normalization.Inverse()) * estimate.cast<double>() * pre;
+  result.transform = ProjectToRigid(ScaleMatrix(1.0 / s) * to_cad);
+
+  // 6. Evaluate in CAD units against the dense CAD cloud; report in scan units.
+  enter(Stage::kEvaluate);
+  watch.Restart();
+  const double tau_scan = options.tolerance ? *options.tolerance : 0.01 * cad.bounding_box_diagonal / s;
+  Points aligned = Transform(result.transform, evaluation_source.points);
+  aligned *= static_cast<float>(s);
+  AlignmentQuality q = EvaluateAlignment(aligned, cad.evaluation_points, cad.evaluation_tree, tau_scan * s,
+                                         options.threads);
+  q.tau = tau_scan;
+  q.chamfer /= s;
+  if (q.inlier_rmse) *q.inlier_rmse /= s;
+  result.quality = q;
+  result.times.evaluate_ms = watch.ElapsedMs();
+  result.times.total_ms = total.ElapsedMs();
+  return result;
+}
+
+}  // namespace r3pm

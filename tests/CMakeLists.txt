@@ -1,0 +1,35 @@
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+# One test executable per core area, so each builds and runs on its own.
+function(r3pm_test name folder)
+  file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
+  if(NOT _srcs)
+    return()
+  endif()
+  add_executable(${name} ${_srcs})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE r3pm_flags GTest::gtest GTest::gmock GTest::gtest_main ${ARGN})
+  target_compile_definitions(${name} PRIVATE
+    R3PM_SOURCE_DIR="${R3PM_SOURCE_DIR}"
+    R3PM_DEFAULT_MODEL="${R3PM_DEFAULT_MODEL}"
+    R3PM_DEFAULT_CAD_DIR="${R3PM_DEFAULT_CAD_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 300)
+endfunction()
+
+r3pm_test(test_io io r3pm_io)
+r3pm_test(test_geometry geometry r3pm_geometry)
+r3pm_test(test_metrics metrics r3pm_metrics)
+r3pm_test(test_net net r3pm_net)
+r3pm_test(test_refine refine r3pm_refine r3pm_synth)
+r3pm_test(test_synth synth r3pm_synth)
+r3pm_test(test_pipeline pipeline r3pm_core)
+if(TARGET r3pm)
+  file(GLOB _cli_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cmake)
+  foreach(_t ${_cli_tests})
+    include(${_t})
+  endforeach()
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt AND TARGET r3pm-server)
+  add_subdirectory(server)
+endif()
