@@ -21,14 +21,24 @@ set(R3PM_SANITIZE "" CACHE STRING "Sanitizers, e.g. address,undefined")
 # Flags for our own targets only (third-party headers are included as SYSTEM).
 add_library(r3pm_flags INTERFACE)
 target_compile_options(r3pm_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
+# GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics
+# (avx512fintrin.h, __Y) whenever Eigen's packet code is inlined with
+# -march=native: a compiler false positive, not a finding in our code.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(r3pm_flags INTERFACE -Wno-maybe-uninitialized)
+endif()
 if(R3PM_WERROR)
   target_compile_options(r3pm_flags INTERFACE -Werror)
 endif()
+# The target CPU is part of the ABI (Eigen's vector alignment differs between
+# -march levels), so it travels with every core library to whoever links it.
+add_library(r3pm_arch INTERFACE)
 if(R3PM_MARCH)
-  target_compile_options(r3pm_flags INTERFACE -march=${R3PM_MARCH})
+  target_compile_options(r3pm_arch INTERFACE -march=${R3PM_MARCH})
 elseif(R3PM_NATIVE)
-  target_compile_options(r3pm_flags INTERFACE -march=native)
+  target_compile_options(r3pm_arch INTERFACE -march=native)
 endif()
+target_link_libraries(r3pm_flags INTERFACE r3pm_arch)
 if(R3PM_SANITIZE)
   target_compile_options(r3pm_flags INTERFACE -fsanitize=${R3PM_SANITIZE} -fno-omit-frame-pointer)
   target_link_options(r3pm_flags INTERFACE -fsanitize=${R3PM_SANITIZE})

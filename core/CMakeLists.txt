@@ -4,7 +4,7 @@ function(r3pm_core_library name folder)
   file(GLOB_RECURSE _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${folder}/*.cpp)
   add_library(${name} STATIC ${_srcs})
   target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(${name} PRIVATE r3pm_flags)
+  target_link_libraries(${name} PRIVATE r3pm_flags PUBLIC r3pm_arch)
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endfunction()
 
@@ -21,7 +21,7 @@ r3pm_core_library(r3pm_metrics metrics)
 target_link_libraries(r3pm_metrics PUBLIC r3pm_geometry)
 
 r3pm_core_library(r3pm_net net)
-target_link_libraries(r3pm_net PUBLIC r3pm_common r3pm_geometry)
+target_link_libraries(r3pm_net PUBLIC r3pm_common r3pm_geometry PRIVATE nlohmann_json::nlohmann_json)
 
 r3pm_core_library(r3pm_synth synth)
 target_link_libraries(r3pm_synth PUBLIC r3pm_common r3pm_geometry r3pm_io)
@@ -33,6 +33,10 @@ r3pm_core_library(r3pm_refine refine)
 target_include_directories(r3pm_refine SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(r3pm_refine PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(r3pm_refine PUBLIC r3pm_common r3pm_geometry PRIVATE ${PCL_LIBRARIES})
+# GCC 12 false positives in Eigen code inlined into PCL's registration templates
+# (-Warray-bounds in umeyama, -Wmaybe-uninitialized in the AVX-512 GEMM kernels).
+set_source_files_properties(src/refine/pcl_registration.cpp PROPERTIES
+  COMPILE_OPTIONS "-Wno-array-bounds;-Wno-maybe-uninitialized")
 
 r3pm_core_library(r3pm_pipeline pipeline)
 target_link_libraries(r3pm_pipeline PUBLIC r3pm_common r3pm_io r3pm_geometry r3pm_metrics r3pm_net r3pm_refine)

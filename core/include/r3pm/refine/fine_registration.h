@@ -1,0 +1,73 @@
+#pragma once
+// Stage 4: local refinement (Generalized-ICP, or point-to-point ICP) from the
+// coarse estimate. PCL does the work; its templates live in one translation unit
+// behind this interface.
+
+#include <memory>
+#include <string>
+
+#include "r3pm/common/types.h"
+
+namespace r3pm {
+
+enum class FineMethod { kNone, kGicp, kIcp };
+const char* ToString(FineMethod method);
+FineMethod FineMethodFromString(
+    const std::string& text);  // "gicp" | "icp" | "none"; throws otherwise
+
+// Distances are in the units of the clouds passed in; the pipeline passes clouds
+// normalized to the CAD model's unit sphere, so 0.1 means 10 % of the model radius.
+struct FineSettings {
+  FineMethod method = FineMethod::kGicp;
+  double max_correspondence_distance = 0.1;  // pairs farther apart are ignored
+  int max_iterations = 50;                   // outer ICP iterations
+  // Stop when the transform changes less than this: for ICP the squared change (PCL's
+  // DefaultConvergenceCriteria), for GICP the largest change of a translation entry.
+  double transformation_epsilon = 1e-8;
+  // ICP only (PCL's GICP ignores it): stop when the mean squared error changes less.
+  double euclidean_fitness_epsilon = 1e-8;
+  int covariance_neighbors = 20;   // GICP: neighbours per local covariance (PCL's default)
+  double rotation_epsilon = 2e-3;  // GICP: stop when the rotation change is below (rad)
+};
+
+// What depends only on the CAD model (its cloud, KD-tree and GICP covariances),
+// built once when the CAD library loads and shared read-only by all requests.
+class FineTarget {
+ public:
+  // Covariances are always built (requests may pick GICP or ICP), with
+  // settings.covariance_neighbors. Throws r3pm::Error (kInvalidArgument) on non-finite
+  // points, fewer points than covariance_neighbors, or invalid settings.
+  static std::shared_ptr<const FineTarget> Build(const Points& target,
+                                                 const FineSettings& settings);
+  ~FineTarget();
+  struct Impl;
+  const Impl& impl() const { return *impl_; }
+
+ private:
+  explicit FineTarget(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+struct FineResult {
+  Eigen::Matrix4f transform = Eigen::Matrix4f::Identity();  // source -> target
+  // Stopped by an epsilon criterion before max_iterations (PCL itself also calls
+  // running out of iterations "converged"; we do not).
+  bool converged = false;
+  int iterations = 0;
+  // PCL's fitness score: mean squared nearest-neighbour distance over the source
+  // points within max_correspondence_distance; +infinity when none is.
+  double mean_squared_error = 0.0;
+};
+
+// Thread-safe: each call has its own PCL registration object; `target` is only read.
+// The target covariances are those built with the FineTarget's covariance_neighbors;
+// `settings.covariance_neighbors` applies to the source side.
+// kNone returns `initial` (converged, 0 iterations, mean_squared_error 0: not evaluated).
+// If PCL's optimizer yields a non-finite transform, `initial` is returned, not converged.
+// Throws r3pm::Error (kInvalidArgument) on invalid settings, a non-rigid or non-finite
+// `initial`, non-finite source points, or too few of them (fewer than
+// covariance_neighbors for GICP, 3 for ICP).
+FineResult RefineAlignment(const Points& source, const FineTarget& target,
+                           const Eigen::Matrix4f& initial, const FineSettings& settings);
+
+}  // namespace r3pm

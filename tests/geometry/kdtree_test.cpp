@@ -1,0 +1,247 @@
+#include "r3pm/geometry/kdtree.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <limits>
+#include <vector>
+
+#include "r3pm/common/error.h"
+#include "r3pm/common/random.h"
+
+namespace r3pm {
+namespace {
+
+Points RandomCloud(Eigen::Index n, uint64_t seed, double extent = 1.0) {
+  Rng rng(seed);
+  Points p(3, n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a) p(a, i) = static_cast<float>(rng.Uniform(-extent, extent));
+  return p;
+}
+
+// Points on a coarse integer lattice: many exact duplicates and equidistant ties.
+Points LatticeCloud(Eigen::Index n, uint64_t seed) {
+  Rng rng(seed);
+  Points p(3, n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a) p(a, i) = static_cast<float>(rng.UniformInt(0, 3));
+  return p;
+}
+
+std::vector<float> BruteForceSquaredDistances(const Points& points, const Eigen::Vector3f& q) {
+  std::vector<float> d(static_cast<size_t>(points.cols()));
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    d[static_cast<size_t>(i)] = (points.col(i) - q).squaredNorm();
+  return d;
+}
+
+float TrueSquaredDistance(const Points& points, Eigen::Index i, const Eigen::Vector3f& q) {
+  return (points.col(i) - q).squaredNorm();
+}
+
+void ExpectNearestMatchesBruteForce(const Points& points, const Points& queries) {
+  const KdTree tree(points);
+  for (Eigen::Index j = 0; j < queries.cols(); ++j) {
+    const Eigen::Vector3f q = queries.col(j);
+    const std::vector<float> d = BruteForceSquaredDistances(points, q);
+    const float best = *std::min_element(d.begin(), d.end());
+    const Neighbor n = tree.Nearest(q);
+    ASSERT_GE(n.index, 0);
+    ASSERT_LT(n.index, points.cols());
+    EXPECT_NEAR(n.squared_distance, best, 1e-6f * (1.0f + best)) << "query " << j;
+    EXPECT_NEAR(TrueSquaredDistance(points, n.index, q), best, 1e-6f * (1.0f + best));
+  }
+}
+
+TEST(KdTree, NearestMatchesBruteForceOnRandomCloud) {
+  ExpectNearestMatchesBruteForce(RandomCloud(3000, 1), RandomCloud(500, 2, 1.3));
+}
+
+TEST(KdTree, NearestMatchesBruteForceWithDuplicatesAndTies) {
+  ExpectNearestMatchesBruteForce(LatticeCloud(2000, 3), LatticeCloud(300, 4));
+  // Queries halfway between lattice points are equidistant to several of them.
+  Points half = LatticeCloud(300, 5);
+  half.array() += 0.5f;
+  ExpectNearestMatchesBruteForce(LatticeCloud(2000, 3), half);
+}
+
+TEST(KdTree, NearestOnAllIdenticalPointsReturnsThatPoint) {
+  const Points points = Points::Constant(3, 1000, 2.5f);
+  const KdTree tree(points);
+  const Neighbor n = tree.Nearest(Eigen::Vector3f(2.5f, 2.5f, 3.5f));
+  EXPECT_FLOAT_EQ(n.squared_distance, 1.0f);
+  EXPECT_GE(n.index, 0);
+  EXPECT_LT(n.index, 1000);
+}
+
+TEST(KdTree, SinglePointTree) {
+  Points p(3, 1);
+  p << 1.0f, 2.0f, 3.0f;
+  const KdTree tree(p);
+  const Neighbor n = tree.Nearest(Eigen::Vector3f::Zero());
+  EXPECT_EQ(n.index, 0);
+  EXPECT_FLOAT_EQ(n.squared_distance, 14.0f);
+  const auto k = tree.KNearest(Eigen::Vector3f::Zero(), 5);
+  ASSERT_EQ(k.size(), 1u);
+  EXPECT_EQ(k[0].index, 0);
+}
+
+void ExpectKNearestMatchesBruteForce(const Points& points, const Points& queries, int k) {
+  const KdTree tree(points);
+  for (Eigen::Index j = 0; j < queries.cols(); ++j) {
+    const Eigen::Vector3f q = queries.col(j);
+    std::vector<float> d = BruteForceSquaredDistances(points, q);
+    std::sort(d.begin(), d.end());
+    const std::vector<Neighbor> got = tree.KNearest(q, k);
+    const size_t expected = std::min<size_t>(static_cast<size_t>(k), d.size());
+    ASSERT_EQ(got.size(), expected);
+    std::vector<Eigen::Index> indices;
+    for (size_t r = 0; r < got.size(); ++r) {
+      EXPECT_NEAR(got[r].squared_distance, d[r], 1e-6f * (1.0f + d[r])) << "query " << j;
+      EXPECT_NEAR(TrueSquaredDistance(points, got[r].index, q), d[r], 1e-6f * (1.0f + d[r]));
+      if (r > 0) {
+        EXPECT_LE(got[r - 1].squared_distance, got[r].squared_distance);
+      }
+      indices.push_back(got[r].index);
+    }
+    std::sort(indices.begin(), indices.end());
+    EXPECT_EQ(std::adjacent_find(indices.begin(), indices.end()), indices.end())
+        << "an index returned twice";
+  }
+}
+
+TEST(KdTree, KNearestMatchesBruteForceOnRandomCloud) {
+  ExpectKNearestMatchesBruteForce(RandomCloud(2000, 6), RandomCloud(200, 7, 1.2), 1);
+  ExpectKNearestMatchesBruteForce(RandomCloud(2000, 6), RandomCloud(200, 7, 1.2), 10);
+  ExpectKNearestMatchesBruteForce(RandomCloud(2000, 6), RandomCloud(50, 8, 1.2), 100);
+}
+
+TEST(KdTree, KNearestMatchesBruteForceWithDuplicatesAndTies) {
+  ExpectKNearestMatchesBruteForce(LatticeCloud(1500, 9), LatticeCloud(100, 10), 20);
+}
+
+TEST(KdTree, KNearestReturnsWholeTreeWhenKExceedsSize) {
+  ExpectKNearestMatchesBruteForce(RandomCloud(40, 11), RandomCloud(10, 12), 100);
+}
+
+TEST(KdTree, NearestAllMatchesNearestForAnyThreadCount) {
+  const KdTree tree(RandomCloud(5000, 13));
+  const Points queries = RandomCloud(2001, 14);
+  const std::vector<Neighbor> one = tree.NearestAll(queries, 1);
+  const std::vector<Neighbor> four = tree.NearestAll(queries, 4);
+  ASSERT_EQ(one.size(), 2001u);
+  ASSERT_EQ(four.size(), 2001u);
+  for (Eigen::Index j = 0; j < queries.cols(); ++j) {
+    const Neighbor n = tree.Nearest(queries.col(j));
+    EXPECT_EQ(one[static_cast<size_t>(j)].index, n.index);
+    EXPECT_EQ(four[static_cast<size_t>(j)].index, n.index);
+    EXPECT_EQ(four[static_cast<size_t>(j)].squared_distance, n.squared_distance);
+  }
+}
+
+TEST(KdTree, NearestAllOfNoQueriesIsEmpty) {
+  const KdTree tree(RandomCloud(10, 15));
+  EXPECT_TRUE(tree.NearestAll(Points(3, 0), 2).empty());
+}
+
+TEST(KdTree, EmptyTreeQueriesThrowFailedPrecondition) {
+  const KdTree built_empty{Points(3, 0)};
+  const KdTree default_constructed;
+  for (const KdTree* tree : {&built_empty, &default_constructed}) {
+    EXPECT_EQ(tree->size(), 0);
+    try {
+      tree->Nearest(Eigen::Vector3f::Zero());
+      ADD_FAILURE() << "Nearest on an empty tree did not throw";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ErrorCode::kFailedPrecondition);
+    }
+    EXPECT_THROW(tree->KNearest(Eigen::Vector3f::Zero(), 3), Error);
+    EXPECT_THROW(tree->NearestAll(RandomCloud(3, 16)), Error);
+  }
+}
+
+TEST(KdTree, NonFiniteQueryThrowsInvalidArgument) {
+  const KdTree tree(RandomCloud(100, 17));
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  for (const Eigen::Vector3f& q :
+       {Eigen::Vector3f(nan, 0, 0), Eigen::Vector3f(0, inf, 0), Eigen::Vector3f(0, 0, -inf)}) {
+    try {
+      tree.Nearest(q);
+      ADD_FAILURE() << "Nearest accepted a non-finite query";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+    }
+    EXPECT_THROW(tree.KNearest(q, 2), Error);
+  }
+  Points queries = RandomCloud(10, 18);
+  queries(1, 7) = nan;
+  try {
+    tree.NearestAll(queries, 3);
+    ADD_FAILURE() << "NearestAll accepted a non-finite query";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+    EXPECT_NE(std::string(e.what()).find("column 7"), std::string::npos) << e.what();
+  }
+}
+
+TEST(KdTree, NonPositiveKThrows) {
+  const KdTree tree(RandomCloud(10, 19));
+  EXPECT_THROW(tree.KNearest(Eigen::Vector3f::Zero(), 0), Error);
+  EXPECT_THROW(tree.KNearest(Eigen::Vector3f::Zero(), -1), Error);
+}
+
+TEST(KdTree, NonFinitePointRejectedAtBuild) {
+  Points p = RandomCloud(50, 20);
+  p(2, 33) = std::numeric_limits<float>::infinity();
+  try {
+    KdTree tree(p);
+    ADD_FAILURE() << "built a tree on a non-finite point";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+    EXPECT_NE(std::string(e.what()).find("33"), std::string::npos) << e.what();
+  }
+}
+
+TEST(KdTree, KeepsOriginalPointsAndIndices) {
+  const Points p = RandomCloud(777, 21);
+  const KdTree tree(p);
+  EXPECT_EQ(tree.size(), 777);
+  EXPECT_TRUE(tree.points() == p);
+  for (Eigen::Index i = 0; i < p.cols(); i += 37) {
+    const Neighbor n = tree.Nearest(p.col(i));
+    EXPECT_EQ(n.index, i);
+    EXPECT_EQ(n.squared_distance, 0.0f);
+  }
+}
+
+// A loose guard against an accidental brute-force search or quadratic build.
+// Process CPU time, not wall time, so a loaded machine does not trip it; the
+// budgets are >10x the measured Release times (about 20 ms and 35 ms) and well
+// below what a brute-force search would take (5e9 distances, seconds).
+TEST(KdTree, BuildAndQueryAreFast) {
+#ifdef NDEBUG
+  const auto CpuMs = [](std::clock_t since) {
+    return 1000.0 * static_cast<double>(std::clock() - since) / CLOCKS_PER_SEC;
+  };
+  const Points big = RandomCloud(100000, 22);
+  const std::clock_t build_start = std::clock();
+  const KdTree big_tree(big);
+  EXPECT_LT(CpuMs(build_start), 300.0);
+
+  const KdTree tree(RandomCloud(50000, 23));
+  const Points queries = RandomCloud(100000, 24, 1.1);
+  const std::clock_t query_start = std::clock();
+  const std::vector<Neighbor> result = tree.NearestAll(queries, 1);
+  EXPECT_LT(CpuMs(query_start), 500.0);
+  EXPECT_EQ(result.size(), 100000u);
+#else
+  GTEST_SKIP() << "timing only meaningful in optimized builds";
+#endif
+}
+
+}  // namespace
+}  // namespace r3pm

@@ -1,0 +1,156 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <thread>
+#include <vector>
+
+#include "r3pm/geometry/sampling.h"
+#include "r3pm/refine/fine_registration.h"
+#include "r3pm/synth/scan_simulator.h"
+#include "refine/refine_fixtures.h"
+
+namespace r3pm {
+namespace {
+
+using testing::Pose;
+using testing::RotationErrorDeg;
+using testing::Transform;
+using testing::TranslationError;
+
+// Target and source are different samples of the same part; the source is moved by
+// a large pose, so the answer is that pose's inverse and the initial guess misses
+// it by `perturbation`.
+struct Problem {
+  Points target;
+  Points source;
+  Eigen::Matrix4f truth;    // source -> target
+  Eigen::Matrix4f initial;  // truth perturbed
+};
+
+Problem MakeProblem(const Eigen::Matrix4f& perturbation, uint64_t seed = 1) {
+  const TriangleMesh part = testing::AsymmetricPart();
+  Problem p;
+  p.target = SampleSurfaceUniform(part, 3000, seed).points;
+  const Eigen::Matrix4f scan_pose = Pose(70.0, {0.3, -1.0, 0.5}, {0.4, -0.2, 0.1});
+  p.source = Transform(scan_pose, SampleSurfaceUniform(part, 1500, seed + 100).points);
+  p.truth = scan_pose.inverse();
+  p.initial = perturbation * p.truth;
+  return p;
+}
+
+const Eigen::Matrix4f kTenDegrees = Pose(10.0, {1.0, 2.0, -1.0}, {0.03, -0.03, 0.028});  // 0.05
+
+TEST(FineRegistration, GicpConvergesFromTenDegreesAndFiveHundredths) {
+  const Problem p = MakeProblem(kTenDegrees);
+  ASSERT_NEAR(RotationErrorDeg(p.truth, p.initial), 10.0, 1e-3);
+  const FineSettings settings;  // the defaults the pipeline uses
+  const auto target = FineTarget::Build(p.target, settings);
+  const FineResult result = RefineAlignment(p.source, *target, p.initial, settings);
+  EXPECT_TRUE(result.converged);
+  EXPECT_GT(result.iterations, 0);
+  EXPECT_LT(RotationErrorDeg(p.truth, result.transform), 0.5);
+  EXPECT_LT(TranslationError(p.truth, result.transform), 0.01);
+  EXPECT_LT(result.mean_squared_error, 1e-3);
+}
+
+TEST(FineRegistration, GicpAlignsASimulatedPartialNoisyScan) {
+  const TriangleMesh part = testing::AsymmetricPart();
+  ScanSettings scan;
+  scan.viewpoints = 2;
+  scan.line_step = 2;
+  scan.noise_sigma = 0.003;
+  scan.keep_min = scan.keep_max = 0.7;
+  scan.outlier_fraction = 0.02;
+  scan.target_points = 1500;
+  const Eigen::Matrix4f scan_pose = Pose(-40.0, {1.0, 1.0, 0.2}, {-0.3, 0.2, 0.5});
+  const Points source = Transform(scan_pose, SimulateScan(part, scan, 21).points);
+  const Eigen::Matrix4f truth = scan_pose.inverse();
+  const FineSettings settings;
+  const auto target = FineTarget::Build(SampleSurfaceUniform(part, 3000, 22).points, settings);
+  const FineResult result = RefineAlignment(source, *target, kTenDegrees * truth, settings);
+  EXPECT_LT(RotationErrorDeg(truth, result.transform), 1.0);
+  EXPECT_LT(TranslationError(truth, result.transform), 0.02);
+}
+
+TEST(FineRegistration, IcpConvergesFromAFewDegrees) {
+  const Problem p = MakeProblem(Pose(4.0, {-1.0, 0.5, 2.0}, {0.01, 0.015, -0.01}));
+  FineSettings settings;
+  settings.method = FineMethod::kIcp;
+  settings.max_iterations = 100;
+  const auto target = FineTarget::Build(p.target, settings);
+  const FineResult result = RefineAlignment(p.source, *target, p.initial, settings);
+  EXPECT_LT(RotationErrorDeg(p.truth, result.transform), 0.5);
+  EXPECT_LT(TranslationError(p.truth, result.transform), 0.01);
+  EXPECT_TRUE(result.converged) << result.iterations << " iterations";
+  EXPECT_GT(result.iterations, 0);
+}
+
+TEST(FineRegistration, NoneReturnsTheInitialGuess) {
+  const Problem p = MakeProblem(kTenDegrees);
+  FineSettings settings;
+  const auto target = FineTarget::Build(p.target, settings);
+  settings.method = FineMethod::kNone;
+  const FineResult result = RefineAlignment(p.source, *target, p.initial, settings);
+  EXPECT_EQ(result.transform, p.initial);
+  EXPECT_EQ(result.iterations, 0);
+}
+
+TEST(FineRegistration, ConcurrentCallsOnOneTargetMatchSequentialOnes) {
+  const Problem p = MakeProblem(Eigen::Matrix4f::Identity());
+  const FineSettings settings;
+  const auto target = FineTarget::Build(p.target, settings);
+  std::vector<Eigen::Matrix4f> initials;
+  std::vector<FineSettings> requests;
+  for (int i = 0; i < 4; ++i) {  // one request per thread, both methods
+    initials.push_back(Pose(3.0 + 2 * i, {1.0, -0.5 * i, 1.0}, {0.01 * i, 0.01, -0.008 * i}) *
+                       p.truth);
+    FineSettings s = settings;
+    s.method = i % 2 == 0 ? FineMethod::kGicp : FineMethod::kIcp;
+    requests.push_back(s);
+  }
+  std::vector<FineResult> sequential;
+  for (size_t i = 0; i < initials.size(); ++i)
+    sequential.push_back(RefineAlignment(p.source, *target, initials[i], requests[i]));
+
+  std::vector<FineResult> concurrent(initials.size());
+  std::vector<std::thread> threads;
+  for (size_t i = 0; i < initials.size(); ++i)
+    threads.emplace_back(
+        [&, i] { concurrent[i] = RefineAlignment(p.source, *target, initials[i], requests[i]); });
+  for (auto& thread : threads) thread.join();
+
+  for (size_t i = 0; i < initials.size(); ++i) {
+    EXPECT_EQ(concurrent[i].transform, sequential[i].transform) << "request " << i;
+    EXPECT_EQ(concurrent[i].iterations, sequential[i].iterations) << "request " << i;
+    EXPECT_EQ(concurrent[i].mean_squared_error, sequential[i].mean_squared_error);
+  }
+}
+
+TEST(FineRegistration, OutOfReachGuessFailsQuietlyWithoutConverging) {
+  const Problem p = MakeProblem(Eigen::Matrix4f::Identity());
+  FineSettings settings;
+  const auto target = FineTarget::Build(p.target, settings);
+  const Eigen::Matrix4f far = Pose(0.0, {0, 0, 1}, {10.0, 0.0, 0.0}) * p.truth;
+  for (const FineMethod method : {FineMethod::kGicp, FineMethod::kIcp}) {
+    settings.method = method;
+    ::testing::internal::CaptureStderr();
+    ::testing::internal::CaptureStdout();
+    const FineResult result = RefineAlignment(p.source, *target, far, settings);
+    const std::string err = ::testing::internal::GetCapturedStderr();
+    const std::string out = ::testing::internal::GetCapturedStdout();
+    EXPECT_FALSE(result.converged) << ToString(method);
+    EXPECT_TRUE(result.transform.allFinite());
+    EXPECT_EQ(result.mean_squared_error, std::numeric_limits<double>::infinity());
+    EXPECT_EQ(err, "") << ToString(method);
+    EXPECT_EQ(out, "") << ToString(method);
+  }
+}
+
+TEST(FineMethod, NamesRoundTrip) {
+  for (const FineMethod method : {FineMethod::kNone, FineMethod::kGicp, FineMethod::kIcp})
+    EXPECT_EQ(FineMethodFromString(ToString(method)), method);
+}
+
+}  // namespace
+}  // namespace r3pm
