@@ -1,0 +1,105 @@
+// PLY output: float32 vertices (+ normals), faces as "list uchar int". Ascii
+// values are written in their shortest round-trip form (std::to_chars), so an
+// ascii file reads back bit-identical too.
+
+#include <algorithm>
+#include <bit>
+#include <charconv>
+#include <cstdint>
+#include <cstring>
+#include <string>
+
+#include "file_bytes.h"
+#include "io_error.h"
+#include "r3pm/io/cloud_io.h"
+
+namespace r3pm {
+namespace {
+
+std::string Header(PlyEncoding encoding, Eigen::Index vertices, bool normals, Eigen::Index faces) {
+  std::string header = "ply\nformat ";
+  header += encoding == PlyEncoding::kAscii ? "ascii 1.0\n" : "binary_little_endian 1.0\n";
+  header += "comment written by r3pm\n";
+  header += "element vertex " + std::to_string(vertices) + "\n";
+  header += "property float x\nproperty float y\nproperty float z\n";
+  if (normals) header += "property float nx\nproperty float ny\nproperty float nz\n";
+  if (faces >= 0) {
+    header += "element face " + std::to_string(faces) + "\n";
+    header += "property list uchar int vertex_indices\n";
+  }
+  header += "end_header\n";
+  return header;
+}
+
+template <class T>
+void AppendBinary(std::string& out, T value) {
+  char bytes[sizeof(T)];
+  std::memcpy(bytes, &value, sizeof(T));
+  if constexpr (std::endian::native == std::endian::big) std::reverse(bytes, bytes + sizeof(T));
+  out.append(bytes, sizeof(T));
+}
+
+template <class T>
+void AppendAscii(std::string& out, T value, char separator) {
+  char text[32];
+  const auto result = std::to_chars(text, text + sizeof(text), value);
+  out.append(text, result.ptr);
+  out.push_back(separator);
+}
+
+void AppendVertices(std::string& out, PlyEncoding encoding, const Points& points,
+                    const Normals* normals) {
+  const int per_vertex = normals ? 6 : 3;
+  out.reserve(out.size() + static_cast<std::size_t>(points.cols()) * per_vertex *
+                               (encoding == PlyEncoding::kAscii ? 14 : 4));
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    float values[6];
+    for (int k = 0; k < 3; ++k) values[k] = points(k, i);
+    if (normals)
+      for (int k = 0; k < 3; ++k) values[3 + k] = (*normals)(k, i);
+    for (int k = 0; k < per_vertex; ++k) {
+      if (encoding == PlyEncoding::kAscii)
+        AppendAscii(out, values[k], k + 1 == per_vertex ? '\n' : ' ');
+      else
+        AppendBinary(out, values[k]);
+    }
+  }
+}
+
+}  // namespace
+
+void WritePly(const std::filesystem::path& path, const PointCloud& cloud, PlyEncoding encoding) {
+  if (cloud.normals.cols() != 0 && cloud.normals.cols() != cloud.points.cols())
+    io::ThrowFileError(ErrorCode::kInvalidArgument, path,
+                       "cannot write a cloud of " + std::to_string(cloud.points.cols()) +
+                           " points with " + std::to_string(cloud.normals.cols()) + " normals");
+  const bool normals = cloud.has_normals();
+  std::string bytes = Header(encoding, cloud.points.cols(), normals, -1);
+  AppendVertices(bytes, encoding, cloud.points, normals ? &cloud.normals : nullptr);
+  io::WriteFileBytes(path, bytes);
+}
+
+void WritePly(const std::filesystem::path& path, const TriangleMesh& mesh, PlyEncoding encoding) {
+  const Eigen::Index vertex_count = mesh.vertices.cols();
+  for (Eigen::Index f = 0; f < mesh.faces.cols(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (mesh.faces(k, f) < 0 || mesh.faces(k, f) >= vertex_count)
+        io::ThrowFileError(ErrorCode::kInvalidArgument, path,
+                           "cannot write mesh: face " + std::to_string(f) + " refers to vertex " +
+                               std::to_string(mesh.faces(k, f)) + " of " +
+                               std::to_string(vertex_count));
+  std::string bytes = Header(encoding, vertex_count, false, mesh.faces.cols());
+  AppendVertices(bytes, encoding, mesh.vertices, nullptr);
+  for (Eigen::Index f = 0; f < mesh.faces.cols(); ++f) {
+    if (encoding == PlyEncoding::kAscii) {
+      bytes += "3 ";
+      for (int k = 0; k < 3; ++k) AppendAscii(bytes, mesh.faces(k, f), k == 2 ? '\n' : ' ');
+    } else {
+      AppendBinary(bytes, std::uint8_t{3});
+      for (int k = 0; k < 3; ++k) AppendBinary(bytes, static_cast<std::int32_t>(mesh.faces(k, f)));
+    }
+  }
+  io::WriteFileBytes(path, bytes);
+}
+
+}  // namespace r3pm
