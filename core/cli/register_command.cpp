@@ -11,6 +11,7 @@
 #include "r3pm/common/error.h"
 #include "r3pm/common/stopwatch.h"
 #include "r3pm/io/cloud_io.h"
+#include "r3pm/io/transform_io.h"
 #include "r3pm/pipeline/model_loading.h"
 #include "r3pm/pipeline/registrar.h"
 
@@ -18,7 +19,7 @@ namespace r3pm::cli {
 namespace {
 
 struct RegisterArgs {
-  std::string cad, scan, model = R3PM_DEFAULT_MODEL, out;
+  std::string cad, scan, model = R3PM_DEFAULT_MODEL, out, initial_guess;
   std::string coarse = "r3pm", refine = "gicp";
   std::string scan_unit, cad_unit;
   int iterations = 5, threads = 1;
@@ -103,8 +104,10 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
     const LengthUnit cad_unit = LengthUnitFromString(args.cad_unit.empty() ? args.scan_unit : args.cad_unit);
     options.scan_to_cad_scale = UnitScale(scan_unit, cad_unit);
   }
+  if (!args.initial_guess.empty()) options.initial_guess = ReadTransform(args.initial_guess);
   ValidateOptions(options);
 
+  const PointCloud scan = ReadPointCloud(args.scan);  // bad input fails before any slow loading
   std::shared_ptr<const R3pmNet> net;
   std::string model_version = "none";
   if (options.coarse == CoarseMethod::kR3pm) {
@@ -120,7 +123,6 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
   std::shared_ptr<const CadModel> cad =
       HasFaces(args.cad) ? CadLibrary::BuildModel(id, ReadMesh(args.cad), net.get(), settings)
                          : CadLibrary::BuildModel(id, ReadPointCloud(args.cad), 0, net.get(), settings);
-  const PointCloud scan = ReadPointCloud(args.scan);
   const double load_ms = load_watch.ElapsedMs();
 
   const Registrar registrar(net);
@@ -154,6 +156,8 @@ Command AddRegisterCommand(CLI::App& app) {
   sub->add_option("--threads", args->threads, "Threads for this registration")->capture_default_str();
   sub->add_option("--scan-unit", args->scan_unit, "Unit of the scan: mm | cm | m | inch (default: the CAD's)");
   sub->add_option("--cad-unit", args->cad_unit, "Unit of the CAD file: mm | cm | m | inch (default: the scan's)");
+  sub->add_option("--initial-guess", args->initial_guess,
+                  "Initial scan -> CAD pose (4x4 text file, scan units), e.g. the fixture's nominal pose");
   sub->add_flag("--json", args->json, "Print one JSON object (fields documented in the README)");
   sub->add_option("--out", args->out, "Write the aligned scan as PLY");
   return [args, model] { return RunRegister(*args, model->count() > 0); };

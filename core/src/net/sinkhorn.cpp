@@ -57,8 +57,13 @@ void SinkhornLogDomainInPlace(Eigen::Ref<Eigen::MatrixXf> log_affinity, int iter
       NormalizeColumns(log_affinity, row_pot, col_begin, col_end, col_pot);
       sync.arrive_and_wait();
     }
-    for (Eigen::Index k = col_begin; k < col_end; ++k)
-      log_affinity.col(k).array() = (log_affinity.col(k).array() - row_pot - col_pot(k)).exp();
+    // Assignments below float's normal range are flushed to 0: denormals would
+    // slow every later product with M (the correspondence GEMM) many times over.
+    constexpr float kSmallestNormalLog = -87.0f;
+    for (Eigen::Index k = col_begin; k < col_end; ++k) {
+      auto log_m = log_affinity.col(k).array() - row_pot - col_pot(k);
+      log_affinity.col(k).array() = (log_m < kSmallestNormalLog).select(0.0f, log_m.exp());
+    }
   });
 }
 

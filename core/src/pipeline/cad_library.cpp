@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <fstream>
+#include <optional>
 #include <set>
 
 #include "r3pm/common/error.h"
@@ -74,6 +76,8 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
 }
 
 void CheckSettings(const CadLibrarySettings& s) {
+  if (!(s.evaluation_spacing > 0) || !std::isfinite(s.evaluation_spacing))
+    throw Error(ErrorCode::kInvalidArgument, "CAD library settings: evaluation_spacing must be positive");
   if (s.network_points < 16 || s.fine_points < 16 || s.evaluation_points < 16)
     throw Error(ErrorCode::kInvalidArgument,
                 "CAD library settings: network, fine and evaluation point counts must be >= 16");
@@ -113,7 +117,11 @@ std::shared_ptr<const CadModel> CadLibrary::BuildModel(std::string id, const Tri
   model->id = std::move(id);
   model->mesh_triangles = mesh.faces.cols();
   const uint64_t seed = settings.seed;
-  PointCloud evaluation = SampleSurfaceUniform(mesh, settings.evaluation_points, seed ^ kEvaluationSalt);
+  const double spacing = settings.evaluation_spacing * BoundingBoxDiagonal(mesh.vertices);
+  const auto by_area = static_cast<Eigen::Index>(std::ceil(SurfaceArea(mesh) / (spacing * spacing)));
+  const Eigen::Index evaluation_n =
+      std::clamp(by_area, settings.evaluation_points, std::max(settings.evaluation_points, settings.max_evaluation_points));
+  PointCloud evaluation = SampleSurfaceUniform(mesh, evaluation_n, seed ^ kEvaluationSalt);
   PointCloud network = SampleSurfaceEven(mesh, settings.network_points, seed ^ kNetworkSalt);
   PointCloud fine = SampleSurfaceUniform(mesh, settings.fine_points, seed ^ kFineSalt);
   return FinishModel(std::move(model), evaluation, network, fine, net, settings);

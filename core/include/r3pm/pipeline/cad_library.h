@@ -22,7 +22,13 @@ class R3pmNet;
 struct CadLibrarySettings {
   Eigen::Index network_points = 512;      // M: CAD points the network matches against
   Eigen::Index fine_points = 4096;        // GICP target points
-  Eigen::Index evaluation_points = 8192;  // dense cloud for fitness / RMSE / Chamfer
+  // Dense cloud for fitness / RMSE / Chamfer. Distances to a sampled surface are
+  // inflated by the sampling gaps, so meshes are sampled at a spacing of
+  // evaluation_spacing x the bounding-box diagonal (half the default tolerance),
+  // with at least evaluation_points and at most max_evaluation_points points.
+  Eigen::Index evaluation_points = 8192;
+  double evaluation_spacing = 0.005;
+  Eigen::Index max_evaluation_points = 262144;
   uint64_t seed = 0;                      // surface sampling seed
   LengthUnit unit = LengthUnit::kMillimetre;  // unit of the CAD files (overridden by a manifest)
   FineSettings fine;                      // covariance neighbours for the GICP targets

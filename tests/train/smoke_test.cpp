@@ -1,0 +1,72 @@
+// A tiny training run end to end: the loss goes down, the run checkpoints,
+// exports a weights file the runtime loads, and resumes.
+
+#include <gtest/gtest.h>
+
+#include "r3pm/net/r3pm_net.h"
+#include "r3pm/synth/shape_pool.h"
+#include "support/temp_dir.h"
+#include "trainer.h"
+
+namespace r3pm::train {
+namespace {
+
+ShapePool TinyPool() {
+  ShapePoolSettings s;
+  s.surface_points = 512;
+  s.part_resolution = 24;
+  ShapePool pool(s);
+  pool.AddGeneratedParts(0, 4);
+  return pool;
+}
+
+TEST(TrainingSmokeTest, LossDecreasesOnAFixedBatch) {
+  torch::set_num_threads(1);
+  torch::manual_seed(0);
+  const ShapePool pool = TinyPool();
+  const Batch batch = MakeBatch(pool, AugmentationMix{}, 4, 64, 1, 0);
+  R3pmNetTorch model(PaperArchitecture());
+  model.LoadWeights(RandomWeights(PaperArchitecture(), 1));
+  torch::optim::Adam optimizer(model.parameters(), torch::optim::AdamOptions(1e-3));
+  std::vector<double> losses;
+  for (int step = 0; step < 20; ++step) {
+    const LossTerms loss = R3pmLoss(model.Forward(batch.source, batch.target, 2), batch.source, batch.gt, {});
+    optimizer.zero_grad();
+    loss.total.backward();
+    optimizer.step();
+    losses.push_back(loss.total.item<double>());
+  }
+  const double first = (losses[0] + losses[1] + losses[2]) / 3, last = (losses[17] + losses[18] + losses[19]) / 3;
+  EXPECT_LT(last, 0.8 * first) << "first " << first << " last " << last;
+}
+
+TEST(TrainingSmokeTest, RunExportsReloadsAndResumes) {
+  testing::TempDir dir;
+  const ShapePool pool = TinyPool();
+  std::vector<Batch> validation = {MakeBatch(pool, AugmentationMix{}, 2, 64, 9, 0)};
+  TrainerSettings s;
+  s.out_dir = dir.path();
+  s.minutes = 10;
+  s.max_steps = 10;
+  s.batch_size = 2;
+  s.points = 64;
+  s.threads = 1;
+  s.validate_every = 5;
+  s.log_every = 5;
+  s.model_version = "smoke";
+  const TrainingSummary first = Train(PaperArchitecture(), pool, validation, s);
+  EXPECT_EQ(first.steps, 10);
+  ASSERT_TRUE(std::filesystem::exists(dir / "checkpoint.r3w"));
+  ASSERT_TRUE(std::filesystem::exists(dir / "best.r3w"));
+  const auto net = R3pmNet::Load(dir / "checkpoint.r3w");
+  EXPECT_EQ(net->weights().model_version, "smoke");
+  EXPECT_NE(net->weights().metadata_json.find("\"step\":10"), std::string::npos);
+
+  s.resume = true;
+  s.max_steps = 15;
+  const TrainingSummary resumed = Train(PaperArchitecture(), pool, validation, s);
+  EXPECT_EQ(resumed.steps, 15);
+}
+
+}  // namespace
+}  // namespace r3pm::train

@@ -1,0 +1,51 @@
+#pragma once
+// The training run: Adam on the R3PM-Net loss within a time budget, periodic
+// validation on a fixed set, checkpoints that a later run resumes from.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "loss.h"
+#include "training_data.h"
+
+namespace r3pm::train {
+
+struct TrainerSettings {
+  std::filesystem::path out_dir = "train-out";
+  double minutes = 10;           // wall-time budget of this run (resumed runs add to it)
+  int64_t max_steps = -1;        // stop after this many steps in total (-1: no limit)
+  int batch_size = 8;
+  Eigen::Index points = 512;     // N = M per side
+  int train_iterations = 2;      // registration iterations in training (paper: 2)
+  int val_iterations = 5;        // inference iterations for validation
+  double learning_rate = 1e-3;
+  uint64_t seed = 1;
+  int threads = 2;
+  double checkpoint_minutes = 5;
+  int validate_every = 200;      // steps
+  int log_every = 20;            // steps
+  bool resume = false;
+  std::filesystem::path init;    // start from these weights (fine-tuning)
+  std::string model_version = "r3pm";
+  AugmentationMix mix;
+  LossWeights loss;
+  std::string data_description;  // recorded in the weights metadata
+};
+
+struct TrainingSummary {
+  int64_t steps = 0;
+  double wall_seconds = 0;
+  double first_loss = 0, last_loss = 0;  // mean over the first / last logging window
+  double best_val_rre = 0;
+  int64_t best_step = 0;
+  std::filesystem::path best_weights;
+};
+
+// Validation RRE (degrees) per pair, network alone, torch forward.
+std::vector<double> ValidationRre(const R3pmNetTorch& model, const std::vector<Batch>& val, int iterations);
+
+TrainingSummary Train(const Architecture& architecture, const ShapePool& train_pool,
+                      const std::vector<Batch>& validation, const TrainerSettings& settings);
+
+}  // namespace r3pm::train
