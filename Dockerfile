@@ -5,7 +5,7 @@
 FROM debian:bookworm AS builder
 WORKDIR /src
 COPY scripts/install-deps.sh scripts/install-deps.sh
-RUN scripts/install-deps.sh
+RUN scripts/install-deps.sh --no-trainer
 COPY . .
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DR3PM_NATIVE=OFF -DR3PM_MARCH=x86-64-v3 \
       -DR3PM_BUILD_TESTS=OFF -DR3PM_BUILD_BENCH=OFF \

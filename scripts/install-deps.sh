@@ -2,8 +2,8 @@
 # Installs every Debian 12 package that building, testing and running R3PM needs.
 # Idempotent and non-interactive; the single source of the package list (README,
 # .ci/run and the Dockerfile call it).
-#   scripts/install-deps.sh            build + test dependencies
-#   scripts/install-deps.sh --trainer  also libtorch + OpenBLAS for r3pm-train
+#   scripts/install-deps.sh               everything: build, tests, trainer (libtorch)
+#   scripts/install-deps.sh --no-trainer  without libtorch (server images)
 set -euo pipefail
 
 packages=(
@@ -14,7 +14,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-grpcio python3-grpc-tools python3-protobuf
 )
-if [[ "${1:-}" == "--trainer" ]]; then
+# libtorch is only for r3pm-train; a real BLAS makes it ~30x faster (TOOLCHAIN.md).
+if [[ "${1:-}" != "--no-trainer" ]]; then
   packages+=(libtorch-dev libopenblas0-openmp)
 fi
 
