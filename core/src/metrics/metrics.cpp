@@ -31,7 +31,8 @@ double MeanDistance(const std::vector<Neighbor>& neighbors) {
 }  // namespace
 
 AlignmentQuality EvaluateAlignment(const Points& aligned_source, const Points& target,
-                                   const KdTree& target_tree, double tau, int threads) {
+                                   const KdTree& target_tree, double tau, int threads,
+                                   const Points* chamfer_target) {
   if (!(tau > 0.0) || !std::isfinite(tau))
     throw Error(ErrorCode::kInvalidArgument,
                 "EvaluateAlignment: tau must be positive and finite, got " + std::to_string(tau));
@@ -61,8 +62,10 @@ AlignmentQuality EvaluateAlignment(const Points& aligned_source, const Points& t
   if (quality.inliers > 0)
     quality.inlier_rmse = std::sqrt(inlier_squared_sum / static_cast<double>(quality.inliers));
 
+  const Points& reverse = chamfer_target != nullptr ? *chamfer_target : target;
+  CheckCloud(reverse, "chamfer target");
   const KdTree source_tree(aligned_source);
-  quality.chamfer = MeanDistance(to_target) + MeanDistance(source_tree.NearestAll(target, threads));
+  quality.chamfer = MeanDistance(to_target) + MeanDistance(source_tree.NearestAll(reverse, threads));
   return quality;
 }
 

@@ -67,6 +67,8 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   model->bounding_box_diagonal = BoundingBoxDiagonal(evaluation.points);
   model->evaluation_points = evaluation.points;
   model->evaluation_tree = KdTree(evaluation.points);
+  model->chamfer_points = Subsample(evaluation, settings.evaluation_points, SubsampleMethod::kRandom,
+                                    settings.seed ^ kEvaluationSalt).points;
   model->network_points = Normalized(model->normalization, network.points);
   if (net != nullptr) model->network_features = net->Features(model->network_points, settings.threads);
   model->fine_points = Normalized(model->normalization, fine.points);

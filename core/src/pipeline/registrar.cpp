@@ -149,7 +149,8 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
   Points aligned = Transform(result.transform, evaluation_source.points);
   aligned *= static_cast<float>(s);
   AlignmentQuality q = EvaluateAlignment(aligned, cad.evaluation_points, cad.evaluation_tree, tau_scan * s,
-                                         options.threads);
+                                         options.threads,
+                                         cad.chamfer_points.cols() > 0 ? &cad.chamfer_points : nullptr);
   q.tau = tau_scan;
   q.chamfer /= s;
   if (q.inlier_rmse) *q.inlier_rmse /= s;

@@ -186,9 +186,12 @@ FineResult Align(Registration& registration, const PclCloud::ConstPtr& source,
   registration.setInputTarget(target.cloud);
   registration.setMaxCorrespondenceDistance(settings.max_correspondence_distance);
   registration.setMaximumIterations(settings.max_iterations);
-  registration.setTransformationEpsilon(settings.transformation_epsilon);
   registration.setEuclideanFitnessEpsilon(settings.euclidean_fitness_epsilon);
-  if constexpr (std::is_base_of_v<Gicp, Registration>) {
+  if constexpr (!std::is_base_of_v<Gicp, Registration>) {
+    // PCL's ICP compares the squared translation change; GICP the change itself.
+    registration.setTransformationEpsilon(settings.transformation_epsilon * settings.transformation_epsilon);
+  } else {
+    registration.setTransformationEpsilon(settings.transformation_epsilon);
     registration.setTargetCovariances(target.covariances);  // after setInputTarget, which resets
     registration.setCorrespondenceRandomness(settings.covariance_neighbors);
     registration.setRotationEpsilon(settings.rotation_epsilon);

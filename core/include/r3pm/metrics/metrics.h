@@ -22,8 +22,11 @@ struct AlignmentQuality {
 // Sums run in double over the per-point results, so the figures do not depend
 // on `threads`. Throws kInvalidArgument on empty clouds, a non-finite point, or
 // tau <= 0 / non-finite.
+// `chamfer_target`, when given, stands in for Y in Chamfer's mean_y d(y, X~) term: an
+// evenly drawn subset of a very dense target gives the same mean at a fraction of the cost.
 AlignmentQuality EvaluateAlignment(const Points& aligned_source, const Points& target,
-                                   const KdTree& target_tree, double tau, int threads = 1);
+                                   const KdTree& target_tree, double tau, int threads = 1,
+                                   const Points* chamfer_target = nullptr);
 
 // Relative rotation error in degrees: arccos(clamp((tr(R_gt R_est^T) - 1) / 2)).
 // Both throw on a non-finite entry.

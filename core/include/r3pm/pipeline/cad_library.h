@@ -45,6 +45,7 @@ struct CadModel {
 
   Points evaluation_points;        // CAD units
   KdTree evaluation_tree;          // on evaluation_points
+  Points chamfer_points;           // CAD units: evaluation_points thinned to settings.evaluation_points
   Points network_points;           // normalized
   Eigen::MatrixXf network_features;  // D x M, phi(network_points); empty without a network
   Points fine_points;              // normalized

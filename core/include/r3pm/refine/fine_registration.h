@@ -20,14 +20,16 @@ FineMethod FineMethodFromString(
 struct FineSettings {
   FineMethod method = FineMethod::kGicp;
   double max_correspondence_distance = 0.1;  // pairs farther apart are ignored
-  int max_iterations = 50;                   // outer ICP iterations
-  // Stop when the transform changes less than this: for ICP the squared change (PCL's
-  // DefaultConvergenceCriteria), for GICP the largest change of a translation entry.
-  double transformation_epsilon = 1e-8;
+  int max_iterations = 30;                   // outer ICP iterations
+  // Converged when an iteration moves the translation by less than this (1e-4 of the
+  // model radius: 5 um on a 100 mm part). PCL's own 1e-8 default never triggers on
+  // noisy scans, so every request would run all iterations.
+  double transformation_epsilon = 1e-4;
   // ICP only (PCL's GICP ignores it): stop when the mean squared error changes less.
   double euclidean_fitness_epsilon = 1e-8;
   int covariance_neighbors = 20;   // GICP: neighbours per local covariance (PCL's default)
-  double rotation_epsilon = 2e-3;  // GICP: stop when the rotation change is below (rad)
+  // GICP: converged when no rotation-matrix entry changes by more than this (~0.03 deg).
+  double rotation_epsilon = 5e-4;
 };
 
 // What depends only on the CAD model (its cloud, KD-tree and GICP covariances),

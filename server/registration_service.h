@@ -1,0 +1,90 @@
+#pragma once
+// The r3pm.v1.Registration service on gRPC's callback API. gRPC's threads only
+// receive and assemble scans; the pipeline runs on the bounded WorkerPool, so a
+// burst of uploads cannot start more registrations than there are workers.
+// Admission happens when a call starts: beyond the in-flight limit it gets
+// RESOURCE_EXHAUSTED, before the assets are loaded or while draining UNAVAILABLE.
+
+#include <atomic>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+
+#include "r3pm/v1/registration.grpc.pb.h"
+#include "server/config.h"
+#include "server/request_log.h"
+#include "server/service_metrics.h"
+#include "server/serving_assets.h"
+#include "server/worker_pool.h"
+
+namespace r3pm::server {
+
+// One scan, assembled and waiting for (or running on) a worker.
+struct ScanJob {
+  v1::ScanHeader header;
+  PointCloud cloud;
+  uint64_t scan_index = 0;
+  double receive_ms = 0;                          // first message to last point
+  std::chrono::steady_clock::time_point started;  // first message
+};
+
+class StreamReactor;
+
+class RegistrationServiceImpl final : public v1::Registration::CallbackService {
+ public:
+  RegistrationServiceImpl(const ServerConfig& config, ServiceMetrics& metrics, WorkerPool& pool);
+  ~RegistrationServiceImpl() override;
+
+  // Makes the service ready; until then every call gets UNAVAILABLE.
+  void SetAssets(std::shared_ptr<const ServingAssets> assets);
+  // New calls get UNAVAILABLE; open RegisterStreams end after their current scan.
+  void StartDraining();
+
+  grpc::ServerReadReactor<v1::ScanChunk>* Register(grpc::CallbackServerContext* context,
+                                                   v1::RegistrationResult* response) override;
+  grpc::ServerBidiReactor<v1::ScanChunk, v1::RegistrationResult>* RegisterStream(
+      grpc::CallbackServerContext* context) override;
+  grpc::ServerUnaryReactor* ListCadModels(grpc::CallbackServerContext* context,
+                                          const v1::ListCadModelsRequest* request,
+                                          v1::ListCadModelsResponse* response) override;
+  grpc::ServerUnaryReactor* GetServerInfo(grpc::CallbackServerContext* context,
+                                          const v1::GetServerInfoRequest* request,
+                                          v1::ServerInfo* response) override;
+
+  // --- used by the reactors ---
+  // OK and a held in-flight slot, or the status to refuse the call with.
+  grpc::Status Admit();
+  void Release();
+  std::shared_ptr<const ServingAssets> assets() const;
+  bool draining() const { return draining_.load(); }
+  uint64_t max_scan_points() const { return config_.max_scan_points; }
+  WorkerPool& pool() { return pool_; }
+  // Rejects a header early (unknown cad_id, bad options), before its points arrive.
+  void CheckHeader(const v1::ScanHeader& header) const;
+  // Runs the pipeline for `job` on a worker and fills `out`. Never throws.
+  grpc::Status Process(ScanJob& job, grpc::CallbackServerContext* context, NetWorkspace& workspace,
+                       v1::RegistrationResult* out);
+  // Metrics and the one log line of a finished request (or stream scan).
+  void Record(const char* method, const grpc::Status& status, const v1::ScanHeader& header,
+              uint64_t points, double latency_ms, const v1::RegistrationResult* result,
+              const std::string& peer);
+  // Gives a header without request_id one ("r3pm-<pid>-<n>").
+  void AssignRequestId(v1::ScanHeader& header);
+  void AddStream(StreamReactor* stream);
+  void RemoveStream(StreamReactor* stream);
+
+ private:
+  ServerConfig config_;
+  ServiceMetrics& metrics_;
+  WorkerPool& pool_;
+  mutable std::mutex assets_mutex_;
+  std::shared_ptr<const ServingAssets> assets_;
+  std::atomic<int> inflight_{0};
+  std::atomic<bool> draining_{false};
+  std::atomic<uint64_t> next_request_number_{1};
+  std::mutex streams_mutex_;
+  std::set<StreamReactor*> streams_;
+};
+
+}  // namespace r3pm::server

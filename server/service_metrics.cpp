@@ -1,0 +1,127 @@
+#include "server/service_metrics.h"
+
+#include <prometheus/counter.h>
+#include <prometheus/exposer.h>
+#include <prometheus/gauge.h>
+#include <prometheus/histogram.h>
+#include <prometheus/registry.h>
+
+#include "r3pm/common/error.h"
+
+namespace r3pm::server {
+
+namespace {
+
+// 1 ms to 10 s in 1-2.5-5 steps: in-line QC targets tens of milliseconds, a cold
+// or oversized request may take seconds.
+const prometheus::Histogram::BucketBoundaries kLatencyBuckets = {
+    0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0};
+const prometheus::Histogram::BucketBoundaries kPointBuckets = {100, 1e3, 5e3, 1e4, 5e4,
+                                                               1e5, 5e5, 1e6, 5e6, 1e7};
+// Fitness is a share; the interesting part is near 1.
+const prometheus::Histogram::BucketBoundaries kFitnessBuckets = {0.1, 0.2, 0.3, 0.4,  0.5,  0.6,
+                                                                 0.7, 0.8, 0.9, 0.95, 0.99, 1.0};
+
+}  // namespace
+
+struct ServiceMetrics::Families {
+  prometheus::Family<prometheus::Histogram>& request_duration;
+  prometheus::Family<prometheus::Histogram>& stage_duration;
+  prometheus::Family<prometheus::Histogram>& scan_points;
+  prometheus::Family<prometheus::Histogram>& fitness;
+  prometheus::Family<prometheus::Counter>& requests;
+  prometheus::Gauge& inflight;
+  prometheus::Gauge& cad_models;
+  prometheus::Family<prometheus::Gauge>& model_info;
+};
+
+ServiceMetrics::ServiceMetrics(const std::string& address)
+    : registry_(std::make_shared<prometheus::Registry>()) {
+  using namespace prometheus;
+  auto& registry = *registry_;
+  families_ = std::make_unique<Families>(Families{
+      BuildHistogram()
+          .Name("r3pm_request_duration_seconds")
+          .Help("Time from a request's first message to its answer, by method and status code")
+          .Register(registry),
+      BuildHistogram()
+          .Name("r3pm_stage_duration_seconds")
+          .Help("Time spent in each stage of a registration (receive, queue, preprocess, "
+                "coarse, fine, evaluate)")
+          .Register(registry),
+      BuildHistogram().Name("r3pm_scan_points").Help("Points received per scan").Register(registry),
+      BuildHistogram()
+          .Name("r3pm_registration_fitness")
+          .Help("Fitness (share of scan points within tolerance) of successful registrations")
+          .Register(registry),
+      BuildCounter()
+          .Name("r3pm_requests_total")
+          .Help("Requests (RegisterStream: scans) finished, by method and status code")
+          .Register(registry),
+      BuildGauge()
+          .Name("r3pm_inflight_requests")
+          .Help("Requests in progress: uploading, queued or running")
+          .Register(registry)
+          .Add({}),
+      BuildGauge()
+          .Name("r3pm_cad_models_loaded")
+          .Help("CAD models in the loaded library")
+          .Register(registry)
+          .Add({}),
+      BuildGauge()
+          .Name("r3pm_model_info")
+          .Help("The network weights in use (value 1), by version and checksum")
+          .Register(registry),
+  });
+  if (address.empty()) return;
+  try {
+    exposer_ = std::make_unique<Exposer>(address);
+  } catch (const std::exception& e) {
+    throw Error(ErrorCode::kInvalidArgument,
+                "cannot serve metrics on '" + address + "': " + e.what());
+  }
+  exposer_->RegisterCollectable(registry_);
+  const auto ports = exposer_->GetListeningPorts();
+  port_ = ports.empty() ? 0 : ports.front();
+}
+
+ServiceMetrics::~ServiceMetrics() = default;
+
+void ServiceMetrics::ObserveRequest(const std::string& method, const char* code, double seconds) {
+  families_->request_duration.Add({{"method", method}, {"code", code}}, kLatencyBuckets)
+      .Observe(seconds);
+  families_->requests.Add({{"method", method}, {"code", code}}).Increment();
+}
+
+void ServiceMetrics::ObserveScanPoints(uint64_t points) {
+  families_->scan_points.Add({}, kPointBuckets).Observe(static_cast<double>(points));
+}
+
+void ServiceMetrics::ObserveStage(const char* stage, double milliseconds) {
+  families_->stage_duration.Add({{"stage", stage}}, kLatencyBuckets).Observe(milliseconds / 1e3);
+}
+
+void ServiceMetrics::ObserveStages(const StageTimes& times) {
+  ObserveStage("preprocess", times.preprocess_ms);
+  ObserveStage("coarse", times.coarse_ms);
+  ObserveStage("fine", times.fine_ms);
+  ObserveStage("evaluate", times.evaluate_ms);
+}
+
+void ServiceMetrics::ObserveFitness(const std::string& cad_id, double fitness) {
+  families_->fitness.Add({{"cad_id", cad_id}}, kFitnessBuckets).Observe(fitness);
+}
+
+void ServiceMetrics::AddInflight(double delta) {
+  families_->inflight.Increment(delta);
+}
+
+void ServiceMetrics::SetCadModelsLoaded(size_t count) {
+  families_->cad_models.Set(static_cast<double>(count));
+}
+
+void ServiceMetrics::SetModelInfo(const std::string& version, const std::string& checksum) {
+  families_->model_info.Add({{"version", version}, {"checksum", checksum}}).Set(1.0);
+}
+
+}  // namespace r3pm::server

@@ -1,0 +1,232 @@
+// Every way a request can be wrong gets its status code and a message naming the
+// problem, and the server goes on serving afterwards.
+
+#include <gmock/gmock.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "client/scan_upload.h"
+#include "process.h"
+#include "test_world.h"
+
+namespace r3pm::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::string Bytes(const Points& points) {
+  return std::string(reinterpret_cast<const char*>(points.data()),
+                     static_cast<size_t>(points.size()) * sizeof(float));
+}
+
+// Sends `chunks` as one Register call and returns its status.
+grpc::Status SendRaw(const std::vector<v1::ScanChunk>& chunks) {
+  auto stub = NewStub(SharedAddress());
+  grpc::ClientContext context;
+  v1::RegistrationResult result;
+  auto writer = stub->Register(&context, &result);
+  for (const auto& chunk : chunks)
+    if (!writer->Write(chunk)) break;
+  writer->WritesDone();
+  return writer->Finish();
+}
+
+grpc::Status Register(const v1::ScanHeader& header, const Points& points) {
+  auto stub = NewStub(SharedAddress());
+  grpc::ClientContext context;
+  v1::RegistrationResult result;
+  return client::RegisterScan(*stub, context, header, points, &result);
+}
+
+class RequestErrors : public ::testing::Test {
+ protected:
+  // After every bad request a good one still succeeds.
+  void TearDown() override {
+    const PointCloud small = MakeScan("square_peg", Eigen::Matrix4d::Identity(), 300, 1);
+    v1::ScanHeader header = Header("square_peg", "after-error");
+    header.mutable_options()->set_iterations(3);
+    header.mutable_options()->set_points(128);
+    const grpc::Status status = Register(header, small.points);
+    EXPECT_TRUE(status.ok()) << "server stopped serving: " << status.error_message();
+  }
+  static void ExpectStatus(const grpc::Status& status, grpc::StatusCode code,
+                           const std::string& mentions) {
+    EXPECT_EQ(status.error_code(), code) << status.error_message();
+    EXPECT_THAT(status.error_message(), HasSubstr(mentions));
+  }
+};
+
+TEST_F(RequestErrors, UnknownCadIdIsNotFoundNamingIt) {
+  ExpectStatus(Register(Header("turbine_blade"), World().scan.points), grpc::StatusCode::NOT_FOUND,
+               "turbine_blade");
+}
+
+TEST_F(RequestErrors, EmptyCadIdIsInvalidArgument) {
+  ExpectStatus(Register(Header(""), World().scan.points), grpc::StatusCode::INVALID_ARGUMENT,
+               "cad_id");
+}
+
+TEST_F(RequestErrors, MissingHeaderIsInvalidArgument) {
+  v1::ScanChunk chunk;
+  chunk.set_points_xyz(Bytes(World().scan.points));
+  ExpectStatus(SendRaw({chunk}), grpc::StatusCode::INVALID_ARGUMENT, "missing header");
+}
+
+TEST_F(RequestErrors, NoMessageAtAllIsInvalidArgument) {
+  ExpectStatus(SendRaw({}), grpc::StatusCode::INVALID_ARGUMENT, "missing header");
+}
+
+TEST_F(RequestErrors, RepeatedHeaderIsInvalidArgument) {
+  v1::ScanChunk first, second;
+  *first.mutable_header() = Header(World().cad_id);
+  first.set_points_xyz(Bytes(World().scan.points.leftCols(100)));
+  *second.mutable_header() = Header(World().cad_id);
+  ExpectStatus(SendRaw({first, second}), grpc::StatusCode::INVALID_ARGUMENT, "repeated header");
+}
+
+TEST_F(RequestErrors, EmptyScanIsInvalidArgument) {
+  ExpectStatus(Register(Header(World().cad_id), Points(3, 0)), grpc::StatusCode::INVALID_ARGUMENT,
+               "empty scan");
+}
+
+TEST_F(RequestErrors, TooFewValidPointsIsInvalidArgument) {
+  Points points = World().scan.points.leftCols(40);
+  points.rightCols(30).setConstant(std::numeric_limits<float>::quiet_NaN());
+  ExpectStatus(Register(Header(World().cad_id), points), grpc::StatusCode::INVALID_ARGUMENT,
+               "valid points");
+}
+
+TEST_F(RequestErrors, BytesThatAreNotWholePointsAreInvalidArgument) {
+  v1::ScanChunk chunk;
+  *chunk.mutable_header() = Header(World().cad_id);
+  chunk.set_points_xyz(Bytes(World().scan.points.leftCols(100)) + "abcde");
+  ExpectStatus(SendRaw({chunk}), grpc::StatusCode::INVALID_ARGUMENT, "multiple of 12");
+}
+
+TEST_F(RequestErrors, TruncatedScanIsInvalidArgument) {
+  v1::ScanHeader header = Header(World().cad_id);
+  header.set_expected_points(static_cast<uint64_t>(World().scan.size()) + 10);
+  ExpectStatus(Register(header, World().scan.points), grpc::StatusCode::INVALID_ARGUMENT,
+               "truncated");
+}
+
+TEST_F(RequestErrors, MessageAfterEndOfScanIsInvalidArgument) {
+  v1::ScanChunk first, second;
+  *first.mutable_header() = Header(World().cad_id);
+  first.set_points_xyz(Bytes(World().scan.points));
+  first.set_end_of_scan(true);
+  second.set_points_xyz(Bytes(World().scan.points.leftCols(10)));
+  ExpectStatus(SendRaw({first, second}), grpc::StatusCode::INVALID_ARGUMENT, "end_of_scan");
+}
+
+TEST_F(RequestErrors, OutOfRangeOptionsAreInvalidArgumentNamingTheOption) {
+  v1::ScanHeader header = Header(World().cad_id);
+  header.mutable_options()->set_iterations(1000);
+  ExpectStatus(Register(header, World().scan.points), grpc::StatusCode::INVALID_ARGUMENT,
+               "iterations");
+  header = Header(World().cad_id);
+  header.mutable_options()->set_tolerance(-1.0);
+  ExpectStatus(Register(header, World().scan.points), grpc::StatusCode::INVALID_ARGUMENT,
+               "tolerance");
+  header = Header(World().cad_id);
+  header.mutable_options()->set_refine(static_cast<v1::FineMethod>(42));
+  ExpectStatus(Register(header, World().scan.points), grpc::StatusCode::INVALID_ARGUMENT, "refine");
+  header = Header(World().cad_id);
+  header.set_unit(static_cast<v1::LengthUnit>(9));
+  ExpectStatus(Register(header, World().scan.points), grpc::StatusCode::INVALID_ARGUMENT, "unit");
+}
+
+TEST_F(RequestErrors, BadInitialGuessIsInvalidArgument) {
+  v1::ScanHeader header = Header(World().cad_id);
+  for (int i = 0; i < 12; ++i) header.mutable_options()->mutable_initial_guess()->add_matrix(0);
+  ExpectStatus(Register(header, World().scan.points), grpc::StatusCode::INVALID_ARGUMENT,
+               "expected 16");
+  header = Header(World().cad_id);
+  for (int i = 0; i < 16; ++i) header.mutable_options()->mutable_initial_guess()->add_matrix(2.0);
+  ExpectStatus(Register(header, World().scan.points), grpc::StatusCode::INVALID_ARGUMENT,
+               "rigid transform");
+}
+
+TEST_F(RequestErrors, MoreThanThePointLimitIsResourceExhausted) {
+  const PointCloud big = MakeScan(World().cad_id, Eigen::Matrix4d::Identity(),
+                                  static_cast<Eigen::Index>(kTestMaxScanPoints) + 1, 2);
+  ExpectStatus(Register(Header(World().cad_id), big.points), grpc::StatusCode::RESOURCE_EXHAUSTED,
+               std::to_string(kTestMaxScanPoints));
+}
+
+TEST_F(RequestErrors, OversizedMessageIsResourceExhausted) {
+  // One message of 100k points (1.2 MB) against the 1 MiB limit: gRPC refuses it.
+  const PointCloud big = MakeScan(World().cad_id, Eigen::Matrix4d::Identity(), 100'000, 2);
+  v1::ScanChunk chunk;
+  *chunk.mutable_header() = Header(World().cad_id);
+  chunk.set_points_xyz(Bytes(big.points));
+  ExpectStatus(SendRaw({chunk}), grpc::StatusCode::RESOURCE_EXHAUSTED, "larger than max");
+}
+
+TEST_F(RequestErrors, ShortDeadlineIsDeadlineExceededAndTheServerNoticesIt) {
+  const auto before = MetricsScrape(HttpGet(SharedServer().metrics_port(), "/metrics"));
+  const std::map<std::string, std::string> labels = {{"method", "Register"},
+                                                     {"code", "DEADLINE_EXCEEDED"}};
+  auto stub = NewStub(SharedAddress());
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(150));
+  v1::ScanHeader header = Header(World().cad_id);
+  header.mutable_options()->set_iterations(20);  // far longer than the deadline
+  header.mutable_options()->set_points(2048);
+  v1::RegistrationResult result;
+  const PointCloud scan = MakeScan(World().cad_id, World().scan_pose, 20'000, 4);
+  const grpc::Status status = client::RegisterScan(*stub, context, header, scan.points, &result);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << status.error_message();
+  // The server gives up at the next stage boundary and counts it as such.
+  double counted = 0;
+  for (int i = 0; i < 100 && counted == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    counted = MetricsScrape(HttpGet(SharedServer().metrics_port(), "/metrics"))
+                  .Value("r3pm_requests_total", labels) -
+              before.Value("r3pm_requests_total", labels);
+  }
+  EXPECT_EQ(counted, 1);
+}
+
+TEST_F(RequestErrors, OverTheInflightLimitIsResourceExhausted) {
+  // kTestMaxInflight uploads left open hold every slot.
+  auto stub = NewStub(SharedAddress());
+  struct Open {
+    grpc::ClientContext context;
+    v1::RegistrationResult result;
+    std::unique_ptr<grpc::ClientWriter<v1::ScanChunk>> writer;
+  };
+  std::vector<std::unique_ptr<Open>> open;
+  for (int i = 0; i < kTestMaxInflight; ++i) {
+    auto call = std::make_unique<Open>();
+    call->writer = stub->Register(&call->context, &call->result);
+    v1::ScanChunk chunk;
+    *chunk.mutable_header() = Header(World().cad_id, "holding-" + std::to_string(i));
+    ASSERT_TRUE(call->writer->Write(chunk));
+    open.push_back(std::move(call));
+  }
+  // Admission happens when the server sees a call start; let it see all of them.
+  const auto metrics_port = SharedServer().metrics_port();
+  for (int i = 0; i < 100; ++i) {
+    if (MetricsScrape(HttpGet(metrics_port, "/metrics")).Value("r3pm_inflight_requests") ==
+        kTestMaxInflight)
+      break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ExpectStatus(Register(Header(World().cad_id), World().scan.points),
+               grpc::StatusCode::RESOURCE_EXHAUSTED, "in flight");
+  for (auto& call : open) {
+    call->context.TryCancel();
+    call->writer->Finish();
+  }
+  for (int i = 0; i < 100; ++i) {
+    if (MetricsScrape(HttpGet(metrics_port, "/metrics")).Value("r3pm_inflight_requests") == 0)
+      break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+}  // namespace
+}  // namespace r3pm::testing
