@@ -7,8 +7,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build/release}
-scan=${R3PM_SAMPLE_SCAN:-models/samples/flange_scan.ply}
-cad=${R3PM_SAMPLE_CAD:-flange}
+scan=${R3PM_SAMPLE_SCAN:-models/samples/angle_bracket_scan.ply}
+cad=${R3PM_SAMPLE_CAD:-angle_bracket}
 address=127.0.0.1:${R3PM_DEMO_PORT:-50051}
 metrics=127.0.0.1:${R3PM_DEMO_METRICS_PORT:-9464}
 

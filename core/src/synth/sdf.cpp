@@ -5,6 +5,7 @@
 #include <string>
 
 #include "r3pm/common/error.h"
+#include "sdf_checks.h"
 
 namespace r3pm {
 namespace {
@@ -15,12 +16,7 @@ Eigen::AlignedBox3d Grown(Eigen::AlignedBox3d box, double margin) {
   return box;
 }
 
-void RequirePositive(double value, const char* what) {
-  if (!(value > 0.0) || !std::isfinite(value))
-    throw Error(
-        ErrorCode::kInvalidArgument,
-        std::string(what) + " must be a positive finite length, got " + std::to_string(value));
-}
+using sdf_checks::RequirePositive;
 
 }  // namespace
 

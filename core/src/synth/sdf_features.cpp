@@ -7,15 +7,12 @@
 #include <vector>
 
 #include "r3pm/common/error.h"
+#include "sdf_checks.h"
 
 namespace r3pm {
 namespace {
 
-void RequirePositive(double value, const std::string& what) {
-  if (!(value > 0.0) || !std::isfinite(value))
-    throw Error(ErrorCode::kInvalidArgument,
-                what + " must be a positive finite length, got " + std::to_string(value));
-}
+using sdf_checks::RequirePositive;
 
 Eigen::Vector2d Polar(double radius, double angle) {
   return {radius * std::cos(angle), radius * std::sin(angle)};

@@ -5,15 +5,12 @@
 #include <string>
 
 #include "r3pm/common/error.h"
+#include "sdf_checks.h"
 
 namespace r3pm {
 namespace {
 
-void RequirePositive(double value, const std::string& what) {
-  if (!(value > 0.0) || !std::isfinite(value))
-    throw Error(ErrorCode::kInvalidArgument,
-                what + " must be a positive finite length, got " + std::to_string(value));
-}
+using sdf_checks::RequirePositive;
 
 void RequireNonEmpty(const Eigen::AlignedBox3d& box, const std::string& what) {
   if (!box.min().allFinite() || !box.max().allFinite() || !(box.sizes().minCoeff() > 0.0))
