@@ -54,7 +54,7 @@ TEST(Metrics, RequestsMoveCountersAndHistograms) {
   EXPECT_GE(moved("r3pm_scan_points_sum", {}), static_cast<double>(World().scan.size()));
   EXPECT_EQ(moved("r3pm_registration_fitness_count", {{"cad_id", World().cad_id}}), 1);
   EXPECT_EQ(after.Value("r3pm_inflight_requests"), 0);
-  EXPECT_EQ(after.Value("r3pm_cad_models_loaded"), 3);
+  EXPECT_EQ(after.Value("r3pm_cad_models_loaded"), static_cast<double>(World().library.size()));
   EXPECT_EQ(after.Value("r3pm_model_info", {{"version", "test-seed-3"},
                                             {"checksum", World().net->weights().checksum}}),
             1);

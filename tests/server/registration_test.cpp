@@ -264,9 +264,9 @@ TEST(Registration, ServerInfoDescribesModelLibraryAndLimits) {
   EXPECT_EQ(info.architecture().sinkhorn_iterations(), 5);
   EXPECT_FALSE(info.build().version().empty());
   EXPECT_FALSE(info.build().grpc_version().empty());
-  EXPECT_EQ(info.cad_library().model_count(), 3u);
-  EXPECT_THAT(info.cad_library().cad_ids(),
-              ::testing::ElementsAre("angle_bracket", "flange", "square_peg"));
+  EXPECT_EQ(info.cad_library().model_count(), World().library.size());
+  const std::vector<std::string> ids(info.cad_library().cad_ids().begin(), info.cad_library().cad_ids().end());
+  EXPECT_EQ(ids, World().library.ids());
   EXPECT_EQ(info.limits().max_inflight(), static_cast<uint32_t>(kTestMaxInflight));
   EXPECT_EQ(info.limits().max_scan_points(), kTestMaxScanPoints);
   EXPECT_EQ(info.limits().workers(), static_cast<uint32_t>(kTestWorkers));

@@ -7,6 +7,7 @@
 
 #include "r3pm/geometry/sampling.h"
 #include "r3pm/io/cloud_io.h"
+#include "r3pm/io/transform_io.h"
 #include "r3pm/net/weights.h"
 #include "r3pm/synth/cad_parts.h"
 #include "server/request_log.h"
@@ -29,13 +30,6 @@ const TriangleMesh& PartMesh(const std::string& name) {
     }
   }
   throw std::runtime_error("no Cranfield part named " + name);
-}
-
-Eigen::Matrix4d SamplePose() {
-  Eigen::Affine3d pose = Eigen::Affine3d::Identity();
-  pose.rotate(Eigen::AngleAxisd(0.5, Eigen::Vector3d(1, 2, 0.5).normalized()));
-  pose.pretranslate(Eigen::Vector3d(12.0, -5.0, 8.0));
-  return pose.matrix();
 }
 
 std::unique_ptr<server::R3pmServer>& SharedServerSlot() {
@@ -73,20 +67,19 @@ PointCloud MakeScan(const std::string& part, const Eigen::Matrix4d& pose, Eigen:
 TestWorld& World() {
   static TestWorld* world = [] {
     auto* w = new TestWorld;
-    w->cad_dir = w->dir / "cad";
-    std::filesystem::create_directories(w->cad_dir);
-    for (const char* part : {"angle_bracket", "flange", "square_peg"}) {
-      WritePly(w->cad_dir / (std::string(part) + ".ply"), PartMesh(part));
-    }
+    // The bundled CAD library and sample scan: the service is tested on what it ships.
+    w->cad_dir = std::filesystem::path(R3PM_SOURCE_DIR) / "models" / "cad";
     Weights weights = RandomWeights(PaperArchitecture(), 3);
     weights.model_version = "test-seed-3";
     w->model_path = w->dir / "model.r3w";
     SaveWeights(w->model_path, weights);
 
-    w->scan_pose = SamplePose();
-    w->scan = MakeScan(w->cad_id, w->scan_pose, 3000, 11);
-    w->scan_path = w->dir / "scan.ply";
-    WritePly(w->scan_path, w->scan);
+    const auto samples = std::filesystem::path(R3PM_SOURCE_DIR) / "models" / "samples";
+    const Eigen::Matrix4d scan_to_cad = ReadTransform(samples / "angle_bracket_scan.pose.txt");
+    w->scan_pose = Eigen::Matrix4d::Identity();
+    w->scan_pose.topLeftCorner<3, 3>() = scan_to_cad.topLeftCorner<3, 3>().transpose();
+    w->scan_pose.topRightCorner<3, 1>() = -w->scan_pose.topLeftCorner<3, 3>() * scan_to_cad.topRightCorner<3, 1>();
+    w->scan_path = samples / "angle_bracket_scan.ply";
     w->scan = ReadPointCloud(w->scan_path);  // exactly what a client will send
 
     w->net = R3pmNet::Load(w->model_path);

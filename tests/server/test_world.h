@@ -1,6 +1,6 @@
 #pragma once
-// What every server test shares, made once per test run: a CAD directory of
-// generated Cranfield parts, a weights file, sample scans with a known pose, the
+// What every server test shares, made once per test run: the bundled CAD library and
+// sample scan (with its known pose), a weights file, the
 // same model and library loaded in-process for offline comparisons, and one
 // in-process server on a random loopback port.
 
