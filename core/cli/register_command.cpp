@@ -23,7 +23,7 @@ struct RegisterArgs {
   std::string coarse = "r3pm", refine = "gicp";
   std::string scan_unit, cad_unit;
   int iterations = 5, threads = 1;
-  long points = 512;
+  long points = 512, fine_points = 1024;
   double tolerance = 0;
   uint64_t seed = 0;
   bool json = false;
@@ -95,6 +95,7 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
   options.fine.method = FineMethodFromString(args.refine);
   options.iterations = args.iterations;
   options.points = args.points;
+  options.fine_points = args.fine_points;
   options.seed = args.seed;
   options.threads = args.threads;
   if (args.tolerance > 0) options.tolerance = args.tolerance;
@@ -150,6 +151,7 @@ Command AddRegisterCommand(CLI::App& app) {
   sub->add_option("--refine", args->refine, "Fine method: gicp | icp | none")->capture_default_str();
   sub->add_option("--iterations", args->iterations, "Coarse iterations K")->capture_default_str();
   sub->add_option("--points", args->points, "Scan points N entering the network")->capture_default_str();
+  sub->add_option("--fine-points", args->fine_points, "Scan points entering GICP/ICP")->capture_default_str();
   sub->add_option("--tolerance", args->tolerance,
                   "Inlier distance tau in scan units (default: 1% of the CAD bounding-box diagonal)");
   sub->add_option("--seed", args->seed, "Subsampling seed")->capture_default_str();
