@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Median per-stage times of the offline CLI on the bundled sample, N = 512 and
 # 1024, 1 and 2 threads, 9 runs each.   scripts/cli-stage-times.sh [R3PM_BINARY]
-R3PM=${1:-build/release/core/cli/r3pm}
+R3PM=$(realpath "${1:-build/release/core/cli/r3pm}")
 cd "$(dirname "$0")/.."
 for n in 512 1024; do
   for t in 1 2; do
