@@ -9,6 +9,7 @@
 
 #include "commands.h"
 #include "r3pm/common/error.h"
+#include "r3pm/common/rigid.h"
 #include "r3pm/common/stopwatch.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/io/transform_io.h"
@@ -130,8 +131,7 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
   const RegistrationResult result = registrar.Register(scan, *cad, options);
   if (!args.out.empty()) {
     PointCloud aligned;
-    aligned.points = ((result.transform.topLeftCorner<3, 3>().cast<float>() * scan.points).colwise() +
-                      result.transform.topRightCorner<3, 1>().cast<float>());
+    aligned.points = TransformPoints(result.transform, scan.points);
     WritePly(args.out, aligned);
   }
   if (args.json) std::cout << ResultJson(args, result, model_version, load_ms).dump(2) << "\n";

@@ -5,6 +5,7 @@
 
 #include "commands.h"
 #include "r3pm/common/error.h"
+#include "r3pm/common/rigid.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/io/transform_io.h"
 #include "r3pm/synth/pair_generator.h"
@@ -52,12 +53,9 @@ Command AddSimulateScanCommand(CLI::App& app) {
     Eigen::Matrix4d cad_to_scan = Eigen::Matrix4d::Identity();
     cad_to_scan.topLeftCorner<3, 3>() = EulerRotation(args->angles[0], args->angles[1], args->angles[2]);
     cad_to_scan.topRightCorner<3, 1>() = Eigen::Vector3d(args->translation[0], args->translation[1], args->translation[2]);
-    scan.points = (cad_to_scan.topLeftCorner<3, 3>().cast<float>() * scan.points).colwise() +
-                  cad_to_scan.topRightCorner<3, 1>().cast<float>();
+    scan.points = TransformPoints(cad_to_scan, scan.points);
     WritePly(args->out, scan);
-    Eigen::Matrix4d scan_to_cad = Eigen::Matrix4d::Identity();
-    scan_to_cad.topLeftCorner<3, 3>() = cad_to_scan.topLeftCorner<3, 3>().transpose();
-    scan_to_cad.topRightCorner<3, 1>() = -scan_to_cad.topLeftCorner<3, 3>() * cad_to_scan.topRightCorner<3, 1>();
+    const Eigen::Matrix4d scan_to_cad = InverseRigid(cad_to_scan);
     if (!args->pose_out.empty())
       WriteTransform(args->pose_out, scan_to_cad, "ground truth scan -> CAD transform (row-major 4x4) of " + args->out);
     std::cout << "wrote " << scan.size() << " points to " << args->out << "\n";

@@ -158,9 +158,9 @@ CadLibrary CadLibrary::LoadDirectory(const std::filesystem::path& dir, const R3p
                     std::shared_ptr<const CadModel> model =
                         HasFaces(file) ? BuildModel(id, ReadMesh(file), net, per_model)
                                        : BuildModel(id, ReadPointCloud(file), 0, net, per_model);
-                    auto with_source = std::make_shared<CadModel>(*model);
-                    with_source->source = file;
-                    built[static_cast<size_t>(i)] = std::move(with_source);
+                    // Built here and not shared yet: recording its file is safe.
+                    std::const_pointer_cast<CadModel>(model)->source = file;
+                    built[static_cast<size_t>(i)] = std::move(model);
                   } catch (const std::exception& e) {
                     failures[static_cast<size_t>(i)] = e.what();
                   }

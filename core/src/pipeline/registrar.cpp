@@ -3,6 +3,7 @@
 #include <Eigen/SVD>
 
 #include "r3pm/common/error.h"
+#include "r3pm/common/rigid.h"
 #include "r3pm/common/stopwatch.h"
 #include "r3pm/geometry/preprocess.h"
 
@@ -36,12 +37,6 @@ Eigen::Matrix4d ProjectToRigid(const Eigen::Matrix4d& m) {
   out.topLeftCorner<3, 3>() = svd.matrixU() * d * svd.matrixV().transpose();
   out.row(3) << 0, 0, 0, 1;
   return out;
-}
-
-Points Transform(const Eigen::Matrix4d& t, const Points& p) {
-  const Eigen::Matrix3f r = t.topLeftCorner<3, 3>().cast<float>();
-  const Eigen::Vector3f v = t.topRightCorner<3, 1>().cast<float>();
-  return (r * p).colwise() + v;
 }
 
 // Bigger scans are thinned at random before farthest-point sampling, which is
@@ -92,20 +87,19 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
                     std::to_string(kMinScanPoints) + " are needed");
   const double s = options.scan_to_cad_scale;
   // pre: scan units -> normalized CAD frame, a similarity.
-  Eigen::Matrix4d pre = ScaleMatrix(s);
-  if (options.initial_guess) {
-    Eigen::Matrix4d guess = *options.initial_guess;  // scan units -> CAD frame in scan units
-    pre = ScaleMatrix(s) * guess;
-  }
+  // (The initial guess maps scan units to the CAD frame in scan units.)
+  Eigen::Matrix4d pre = ScaleMatrix(s) * options.initial_guess.value_or(Eigen::Matrix4d::Identity());
   pre = SimilarityMatrix(cad.normalization) * pre;
+  PointCloud normalized;
+  normalized.points = TransformPoints(pre, valid.points);
   if (!options.initial_guess) {
-    const Eigen::Vector3f c = Centroid(Transform(pre, valid.points));
+    // Centroid alignment: the shift becomes part of `pre` so the result can undo it.
+    const Eigen::Vector3f c = Centroid(normalized.points);
+    normalized.points.colwise() -= c;
     Eigen::Matrix4d shift = Eigen::Matrix4d::Identity();
     shift.topRightCorner<3, 1>() = -c.cast<double>();
     pre = shift * pre;
   }
-  PointCloud normalized;
-  normalized.points = Transform(pre, valid.points);
   const PointCloud network_source = SubsampleForNetwork(normalized, options.points, options.seed ^ kNetworkSalt);
   const PointCloud fine_source =
       Subsample(normalized, options.fine_points, SubsampleMethod::kRandom, options.seed ^ kFineSalt);
@@ -146,7 +140,7 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
   enter(Stage::kEvaluate);
   watch.Restart();
   const double tau_scan = options.tolerance ? *options.tolerance : 0.01 * cad.bounding_box_diagonal / s;
-  Points aligned = Transform(result.transform, evaluation_source.points);
+  Points aligned = TransformPoints(result.transform, evaluation_source.points);
   aligned *= static_cast<float>(s);
   AlignmentQuality q = EvaluateAlignment(aligned, cad.evaluation_points, cad.evaluation_tree, tau_scan * s,
                                          options.threads,

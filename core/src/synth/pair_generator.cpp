@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "r3pm/common/error.h"
+#include "r3pm/common/rigid.h"
 #include "r3pm/common/random.h"
 #include "r3pm/geometry/sampling.h"
 
@@ -22,10 +23,6 @@ Points CropSide(const Points& points, double keep, uint64_t seed) {
 // Independent streams from one seed for each random decision of a pair.
 uint64_t Stream(uint64_t seed, uint64_t salt) {
   return Rng(seed ^ (salt * 0x9E3779B97F4A7C15ULL)).Next();
-}
-
-Points TransformPoints(const Eigen::Matrix4d& t, const Points& p) {
-  return (t.topLeftCorner<3, 3>().cast<float>() * p).colwise() + t.topRightCorner<3, 1>().cast<float>();
 }
 
 Points SelectColumns(const Points& p, const std::vector<Eigen::Index>& idx) {
@@ -144,10 +141,7 @@ RegistrationPair MakePair(const PairShape& shape, const PairSettings& s, uint64_
     }
   }
   pair.source = TransformPoints(pose, source_frame);
-  Eigen::Matrix4d inverse = Eigen::Matrix4d::Identity();
-  inverse.topLeftCorner<3, 3>() = pose.topLeftCorner<3, 3>().transpose();
-  inverse.topRightCorner<3, 1>() = -inverse.topLeftCorner<3, 3>() * pose.topRightCorner<3, 1>();
-  pair.source_to_target = inverse;
+  pair.source_to_target = InverseRigid(pose);
   pair.rotation_deg = Eigen::AngleAxisd(Eigen::Matrix3d(pose.topLeftCorner<3, 3>())).angle() * 180.0 / kPi;
   return pair;
 }

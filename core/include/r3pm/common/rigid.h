@@ -1,0 +1,21 @@
+#pragma once
+// Rigid 4x4 transforms (double) applied to float clouds, and their inverses.
+
+#include "r3pm/common/types.h"
+
+namespace r3pm {
+
+// R * p + t for every column of p.
+inline Points TransformPoints(const Eigen::Matrix4d& t, const Points& p) {
+  return (t.topLeftCorner<3, 3>().cast<float>() * p).colwise() + t.topRightCorner<3, 1>().cast<float>();
+}
+
+// The inverse of a rigid transform: [R^T, -R^T t].
+inline Eigen::Matrix4d InverseRigid(const Eigen::Matrix4d& t) {
+  Eigen::Matrix4d inverse = Eigen::Matrix4d::Identity();
+  inverse.topLeftCorner<3, 3>() = t.topLeftCorner<3, 3>().transpose();
+  inverse.topRightCorner<3, 1>() = -inverse.topLeftCorner<3, 3>() * t.topRightCorner<3, 1>();
+  return inverse;
+}
+
+}  // namespace r3pm
