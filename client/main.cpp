@@ -12,6 +12,7 @@
 #include <iostream>
 #include <thread>
 
+#include "client/channel.h"
 #include "client/result_format.h"
 #include "client/scan_upload.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -135,14 +136,9 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
 
-  // Short reconnect backoff: a command-line client (and `health --wait` polling a
-  // server that is still starting) should not sit out gRPC's default backoff.
-  grpc::ChannelArguments channel_args;
-  channel_args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
-  channel_args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 100);
-  channel_args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
-  auto channel =
-      grpc::CreateCustomChannel(server, grpc::InsecureChannelCredentials(), channel_args);
+  r3pm::client::ConnectionSettings connection;
+  connection.target = server;
+  auto channel = r3pm::client::MakeChannel(connection);
   r3pm::v1::Registration::Stub stub(channel);
 
   if (reg->parsed() || stream->parsed()) {
@@ -233,10 +229,7 @@ int main(int argc, char** argv) {
   const auto give_up = std::chrono::steady_clock::now() +
                        std::chrono::microseconds(static_cast<int64_t>(wait_s * 1e6));
   for (;;) {
-    auto attempt_channel =
-        wait_s > 0
-            ? grpc::CreateCustomChannel(server, grpc::InsecureChannelCredentials(), channel_args)
-            : channel;
+    auto attempt_channel = wait_s > 0 ? r3pm::client::MakeChannel(connection) : channel;
     auto health_stub = grpc::health::v1::Health::NewStub(attempt_channel);
     grpc::ClientContext context;
     SetDeadline(context, timeout_s > 0 ? timeout_s : (wait_s > 0 ? 1.0 : 5.0));

@@ -55,6 +55,9 @@ int main(int argc, char** argv) {
   app.add_option("--batch", s.batch_size, "Pairs per step")->capture_default_str();
   app.add_option("--points", s.points, "Points per cloud in training")->capture_default_str();
   app.add_option("--lr", s.learning_rate, "Adam learning rate")->capture_default_str();
+  app.add_option("--lr-half-life", s.lr_half_life, "Steps over which the learning rate halves (0: constant)")
+      ->capture_default_str();
+  app.add_option("--lr-min", s.lr_min, "Floor of the decayed learning rate")->capture_default_str();
   app.add_option("--train-iterations", s.train_iterations, "Registration iterations per training pair")->capture_default_str();
   app.add_option("--seed", s.seed, "Seed of data order and initialisation")->capture_default_str();
   app.add_option("--threads", s.threads, "CPU threads")->capture_default_str();

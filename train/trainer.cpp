@@ -67,6 +67,7 @@ void Export(const R3pmNetTorch& model, const TrainerSettings& settings, const Ru
                          {"batch_size", settings.batch_size},
                          {"train_iterations", settings.train_iterations},
                          {"learning_rate", settings.learning_rate},
+                         {"lr_half_life", settings.lr_half_life},
                          {"seed", settings.seed},
                          {"mix", {{"p1", settings.mix.p1}, {"p1_partial", settings.mix.p1_partial},
                                   {"p2", settings.mix.p2}, {"max_rotation_deg", settings.mix.max_rotation_deg}}},
@@ -148,7 +149,19 @@ TrainingSummary Train(const Architecture& architecture, const ShapePool& train_p
     last_checkpoint = Clock::now();
   };
 
+  // The rate is a function of the step alone, so a resumed run follows the same
+  // schedule as an uninterrupted one (the optimizer file also stores a rate).
+  auto set_learning_rate = [&] {
+    double lr = settings.learning_rate;
+    if (settings.lr_half_life > 0)
+      lr = std::max(settings.lr_min, lr * std::pow(0.5, static_cast<double>(state.step) / settings.lr_half_life));
+    for (auto& group : optimizer.param_groups())
+      static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+    return lr;
+  };
+
   while (elapsed() < budget_s && (settings.max_steps < 0 || state.step < settings.max_steps)) {
+    const double lr = set_learning_rate();
     const Batch batch = MakeBatch(train_pool, settings.mix, settings.batch_size, settings.points, settings.seed, state.step);
     const ForwardOutput out = model.Forward(batch.source, batch.target, settings.train_iterations);
     const LossTerms loss = R3pmLoss(out, batch.source, batch.gt, settings.loss);
@@ -170,7 +183,7 @@ TrainingSummary Train(const Architecture& architecture, const ShapePool& train_p
       std::cout << "step " << state.step << "  loss " << std::setprecision(4) << mean << " (reg "
                 << loss.registration.item<double>() << ", feat " << loss.feature_alignment.item<double>()
                 << ", inlier " << loss.inlier.item<double>() << ")  " << std::setprecision(3)
-                << window * settings.batch_size / dt << " pairs/s  " << elapsed() / 60 << " min" << std::endl;
+                << window * settings.batch_size / dt << " pairs/s  lr " << lr << "  " << elapsed() / 60 << " min" << std::endl;
       window_loss = 0;
       window = 0;
       window_start = Clock::now();

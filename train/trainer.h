@@ -20,6 +20,8 @@ struct TrainerSettings {
   int train_iterations = 2;      // registration iterations in training (paper: 2)
   int val_iterations = 5;        // inference iterations for validation
   double learning_rate = 1e-3;
+  double lr_half_life = 0;       // steps over which the rate halves (0: constant)
+  double lr_min = 1e-5;          // floor of the decayed rate
   uint64_t seed = 1;
   int threads = 2;
   double checkpoint_minutes = 5;
