@@ -1,0 +1,79 @@
+// The stages around the network: GICP refinement, loading the CAD library, and a
+// whole Registrar::Register call as a server worker makes it.
+
+#include "micro_benchmarks.h"
+#include "r3pm/pipeline/registrar.h"
+#include "r3pm/refine/fine_registration.h"
+
+namespace r3pm::micro {
+namespace {
+
+// From the network's estimate, against the CAD model's cached GICP target
+// (4096 points); the N source points get their covariances on every call.
+void Gicp(benchmark::State& state, MicroWorld& world) {
+  const StageInputs& in = world.Inputs(state.range(0));
+  const FineSettings settings;
+  double iterations = 0;
+  for (auto _ : state) {
+    FineResult result = RefineAlignment(in.fine_source, *in.cad->fine_target, in.coarse, settings);
+    iterations += result.iterations;
+    benchmark::DoNotOptimize(result.transform.data());
+  }
+  state.counters["gicp_iterations"] =
+      benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
+}
+
+// The bundled library as the server loads it at start-up, with M = N network points.
+void CadLibraryLoad(benchmark::State& state, MicroWorld& world) {
+  CadLibrarySettings settings;
+  settings.network_points = state.range(0);
+  settings.threads = kThreads;
+  size_t models = 0;
+  for (auto _ : state) {
+    const CadLibrary library = CadLibrary::LoadDirectory(world.cad_dir(), &world.net(), settings);
+    models = library.size();
+    benchmark::DoNotOptimize(models);
+  }
+  state.counters["models"] = static_cast<double>(models);
+}
+
+// The sample scan (all its points), N network points, the service's defaults
+// otherwise; one NetWorkspace reused across calls as a worker keeps it.
+void RegistrarRegister(benchmark::State& state, MicroWorld& world) {
+  const StageInputs& in = world.Inputs(state.range(0));
+  const Registrar registrar(world.shared_net());
+  RegistrationOptions options;
+  options.points = state.range(0);
+  options.threads = kThreads;
+  NetWorkspace workspace;
+  StageTimes sum;
+  for (auto _ : state) {
+    const RegistrationResult result =
+        registrar.Register(world.scan(), *in.cad, options, &workspace);
+    sum.preprocess_ms += result.times.preprocess_ms;
+    sum.coarse_ms += result.times.coarse_ms;
+    sum.fine_ms += result.times.fine_ms;
+    sum.evaluate_ms += result.times.evaluate_ms;
+    benchmark::DoNotOptimize(result.transform.data());
+  }
+  const auto average = benchmark::Counter::kAvgIterations;
+  state.counters["preprocess_ms"] = benchmark::Counter(sum.preprocess_ms, average);
+  state.counters["coarse_ms"] = benchmark::Counter(sum.coarse_ms, average);
+  state.counters["fine_ms"] = benchmark::Counter(sum.fine_ms, average);
+  state.counters["evaluate_ms"] = benchmark::Counter(sum.evaluate_ms, average);
+}
+
+}  // namespace
+
+void RegisterPipelineBenchmarks(MicroWorld& world) {
+  auto each_n = [](benchmark::internal::Benchmark* b) {
+    b->ArgName("N")->Unit(benchmark::kMillisecond);
+    for (const int n : kPointCounts) b->Arg(n);
+  };
+  auto bind = [&](auto stage) { return [&world, stage](benchmark::State& s) { stage(s, world); }; };
+  each_n(benchmark::RegisterBenchmark("gicp", bind(Gicp)));
+  each_n(benchmark::RegisterBenchmark("cad_library_load", bind(CadLibraryLoad)));
+  each_n(benchmark::RegisterBenchmark("registrar", bind(RegistrarRegister)));
+}
+
+}  // namespace r3pm::micro
