@@ -1,5 +1,8 @@
 find_package(gRPC CONFIG REQUIRED)
 find_package(prometheus-cpp CONFIG REQUIRED)
+# OpenSSL (a dependency of gRPC's own TLS) checks the PEM files at start-up and
+# hashes bearer tokens.
+find_package(OpenSSL REQUIRED)
 
 # Everything but main(), so that the tests run the same server in-process.
 file(GLOB _server_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
@@ -9,7 +12,7 @@ target_include_directories(r3pm_server PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(r3pm_server
   PUBLIC r3pm_pipeline r3pm_proto gRPC::grpc++ CLI11::CLI11 spdlog::spdlog
   PRIVATE r3pm_flags gRPC::grpc++_reflection prometheus-cpp::core prometheus-cpp::pull
-          nlohmann_json::nlohmann_json)
+          nlohmann_json::nlohmann_json OpenSSL::Crypto)
 target_compile_definitions(r3pm_server PRIVATE
   R3PM_VERSION="${PROJECT_VERSION}"
   R3PM_BUILD_TYPE="${CMAKE_BUILD_TYPE}"

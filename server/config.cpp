@@ -2,7 +2,10 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cstdlib>
 #include <thread>
+
+#include "r3pm/common/error.h"
 
 namespace r3pm::server {
 
@@ -11,6 +14,23 @@ void ServerConfig::Resolve() {
   // Four requests per worker keep the workers busy while others are still uploading,
   // yet bound the memory held by scans that wait.
   if (max_inflight <= 0) max_inflight = 4 * workers;
+}
+
+void ServerConfig::CheckSecurity() const {
+  if (tls_cert.empty() != tls_key.empty()) {
+    throw Error(ErrorCode::kInvalidArgument,
+                "--tls-cert and --tls-key go together (R3PM_TLS_CERT, R3PM_TLS_KEY); only " +
+                    std::string(tls_cert.empty() ? "the key" : "the certificate") + " was given");
+  }
+  if (!tls_client_ca.empty() && tls_cert.empty()) {
+    throw Error(ErrorCode::kInvalidArgument,
+                "--tls-client-ca (mutual TLS) needs --tls-cert and --tls-key as well");
+  }
+  if (!auth_token_file.empty() && !auth_token.empty()) {
+    throw Error(ErrorCode::kInvalidArgument,
+                "the bearer token is given twice, by --auth-token-file (R3PM_AUTH_TOKEN_FILE) "
+                "and by R3PM_AUTH_TOKEN; give one");
+  }
 }
 
 std::optional<ServerConfig> ParseServerConfig(int argc, char** argv, int* exit_code) {
@@ -72,6 +92,19 @@ std::optional<ServerConfig> ParseServerConfig(int argc, char** argv, int* exit_c
                  "Shortest interval between client keepalive pings the server tolerates, s")
       ->envname("R3PM_MIN_CLIENT_PING_INTERVAL")
       ->check(CLI::Range(1, 3600));
+  app.add_option("--tls-cert", config.tls_cert,
+                 "PEM certificate chain of the server; with --tls-key the gRPC port speaks TLS")
+      ->envname("R3PM_TLS_CERT");
+  app.add_option("--tls-key", config.tls_key, "PEM private key of --tls-cert")
+      ->envname("R3PM_TLS_KEY");
+  app.add_option("--tls-client-ca", config.tls_client_ca,
+                 "PEM CA certificates; given, every client must present a certificate signed "
+                 "by one of them (mutual TLS)")
+      ->envname("R3PM_TLS_CLIENT_CA");
+  app.add_option("--auth-token-file", config.auth_token_file,
+                 "File holding the bearer token every r3pm.v1 call must send as 'authorization: "
+                 "Bearer <token>' (health stays open); or set R3PM_AUTH_TOKEN to the token")
+      ->envname("R3PM_AUTH_TOKEN_FILE");
   app.add_option("--log-format", log_format, "Log lines as plain text or one JSON object each")
       ->envname("R3PM_LOG_FORMAT")
       ->check(CLI::IsMember({"text", "json"}));
@@ -90,6 +123,8 @@ std::optional<ServerConfig> ParseServerConfig(int argc, char** argv, int* exit_c
     config.model_given = true;
   }
   if (!cad_unit.empty()) config.cad_unit = LengthUnitFromString(cad_unit);
+  if (const char* token = std::getenv("R3PM_AUTH_TOKEN")) config.auth_token = token;
+  config.CheckSecurity();
   config.log_format = log_format == "json" ? LogFormat::kJson : LogFormat::kText;
   config.Resolve();
   *exit_code = 0;

@@ -39,8 +39,9 @@ grpc::Status NotReady() {
 }  // namespace
 
 RegistrationServiceImpl::RegistrationServiceImpl(const ServerConfig& config,
-                                                 ServiceMetrics& metrics, WorkerPool& pool)
-    : config_(config), metrics_(metrics), pool_(pool) {}
+                                                 ServiceMetrics& metrics, WorkerPool& pool,
+                                                 BearerTokenCheck token_check)
+    : config_(config), metrics_(metrics), pool_(pool), token_check_(token_check) {}
 
 RegistrationServiceImpl::~RegistrationServiceImpl() = default;
 
@@ -70,7 +71,15 @@ void RegistrationServiceImpl::RemoveStream(StreamReactor* stream) {
   streams_.erase(stream);
 }
 
-grpc::Status RegistrationServiceImpl::Admit() {
+grpc::Status RegistrationServiceImpl::Authenticate(
+    const grpc::CallbackServerContext& context) const {
+  return token_check_.Check(context.client_metadata());
+}
+
+grpc::Status RegistrationServiceImpl::Admit(const grpc::CallbackServerContext& context) {
+  // Before anything else: a caller without the token learns nothing about the
+  // server's state, not even whether it is loading or full.
+  if (grpc::Status auth = Authenticate(context); !auth.ok()) return auth;
   if (draining_) {
     return {grpc::StatusCode::UNAVAILABLE,
             "the server is shutting down; send the request to another replica"};
@@ -171,6 +180,10 @@ grpc::ServerUnaryReactor* RegistrationServiceImpl::ListCadModels(
     grpc::CallbackServerContext* context, const v1::ListCadModelsRequest* /*request*/,
     v1::ListCadModelsResponse* response) {
   auto* reactor = context->DefaultReactor();
+  if (grpc::Status auth = Authenticate(*context); !auth.ok()) {
+    reactor->Finish(auth);
+    return reactor;
+  }
   const auto loaded = assets();
   if (!loaded) {
     reactor->Finish(NotReady());
@@ -193,6 +206,10 @@ grpc::ServerUnaryReactor* RegistrationServiceImpl::GetServerInfo(
     grpc::CallbackServerContext* context, const v1::GetServerInfoRequest* /*request*/,
     v1::ServerInfo* response) {
   auto* reactor = context->DefaultReactor();
+  if (grpc::Status auth = Authenticate(*context); !auth.ok()) {
+    reactor->Finish(auth);
+    return reactor;
+  }
   const auto loaded = assets();
   if (!loaded) {
     reactor->Finish(NotReady());

@@ -3,7 +3,8 @@
 // receive and assemble scans; the pipeline runs on the bounded WorkerPool, so a
 // burst of uploads cannot start more registrations than there are workers.
 // Admission happens when a call starts: beyond the in-flight limit it gets
-// RESOURCE_EXHAUSTED, before the assets are loaded or while draining UNAVAILABLE.
+// RESOURCE_EXHAUSTED, before the assets are loaded or while draining UNAVAILABLE;
+// when a bearer token is required, every method checks it first (UNAUTHENTICATED).
 
 #include <atomic>
 #include <memory>
@@ -12,6 +13,7 @@
 #include <string>
 
 #include "r3pm/v1/registration.grpc.pb.h"
+#include "server/bearer_token.h"
 #include "server/config.h"
 #include "server/request_log.h"
 #include "server/service_metrics.h"
@@ -33,7 +35,8 @@ class StreamReactor;
 
 class RegistrationServiceImpl final : public v1::Registration::CallbackService {
  public:
-  RegistrationServiceImpl(const ServerConfig& config, ServiceMetrics& metrics, WorkerPool& pool);
+  RegistrationServiceImpl(const ServerConfig& config, ServiceMetrics& metrics, WorkerPool& pool,
+                          BearerTokenCheck token_check = {});
   ~RegistrationServiceImpl() override;
 
   // Makes the service ready; until then every call gets UNAVAILABLE.
@@ -53,8 +56,11 @@ class RegistrationServiceImpl final : public v1::Registration::CallbackService {
                                           v1::ServerInfo* response) override;
 
   // --- used by the reactors ---
-  // OK and a held in-flight slot, or the status to refuse the call with.
-  grpc::Status Admit();
+  // OK when the call carries the token (or none is required), else UNAUTHENTICATED.
+  grpc::Status Authenticate(const grpc::CallbackServerContext& context) const;
+  // Authenticate, then OK and a held in-flight slot, or the status to refuse the
+  // call with.
+  grpc::Status Admit(const grpc::CallbackServerContext& context);
   void Release();
   std::shared_ptr<const ServingAssets> assets() const;
   bool draining() const { return draining_.load(); }
@@ -78,6 +84,7 @@ class RegistrationServiceImpl final : public v1::Registration::CallbackService {
   ServerConfig config_;
   ServiceMetrics& metrics_;
   WorkerPool& pool_;
+  const BearerTokenCheck token_check_;
   mutable std::mutex assets_mutex_;
   std::shared_ptr<const ServingAssets> assets_;
   std::atomic<int> inflight_{0};

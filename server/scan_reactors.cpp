@@ -43,7 +43,7 @@ RegisterReactor::RegisterReactor(RegistrationServiceImpl& service,
       response_(response),
       assembler_(service.max_scan_points()) {
   job_.started = std::chrono::steady_clock::now();
-  const grpc::Status admission = service_.Admit();
+  const grpc::Status admission = service_.Admit(*context_);
   if (!admission.ok()) {
     Complete(admission);
     return;
@@ -110,7 +110,7 @@ void RegisterReactor::OnDone() {
 
 StreamReactor::StreamReactor(RegistrationServiceImpl& service, grpc::CallbackServerContext* context)
     : service_(service), context_(context) {
-  const grpc::Status admission = service_.Admit();
+  const grpc::Status admission = service_.Admit(*context_);
   if (!admission.ok()) {
     service_.Record("RegisterStream", admission, v1::ScanHeader(), 0, 0.0, nullptr,
                     context_->peer());

@@ -3,13 +3,35 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/impl/server_builder_option.h>
 #include <spdlog/spdlog.h>
 
 #include <csignal>
+#include <memory>
+#include <vector>
 
 #include "r3pm/common/error.h"
+#include "server/bearer_token.h"
+#include "server/transport_security.h"
 
 namespace r3pm::server {
+
+namespace {
+
+// Leaves the reflection service out of one server. With a token required it would
+// be the one r3pm endpoint open to anyone (besides health, which must be): gRPC
+// offers no hook to check a token in front of a service it implements itself.
+class WithoutReflection final : public grpc::ServerBuilderOption {
+ public:
+  void UpdateArguments(grpc::ChannelArguments* /*args*/) override {}
+  void UpdatePlugins(std::vector<std::unique_ptr<grpc::ServerBuilderPlugin>>* plugins) override {
+    std::erase_if(*plugins, [](const std::unique_ptr<grpc::ServerBuilderPlugin>& plugin) {
+      return dynamic_cast<grpc::reflection::ProtoServerReflectionPlugin*>(plugin.get()) != nullptr;
+    });
+  }
+};
+
+}  // namespace
 
 R3pmServer::R3pmServer(ServerConfig config) : config_(std::move(config)) {
   config_.Resolve();
@@ -20,16 +42,22 @@ R3pmServer::~R3pmServer() {
 }
 
 void R3pmServer::Start() {
+  // Security files first: a wrong one stops the server before any port is bound.
+  const std::shared_ptr<grpc::ServerCredentials> credentials = MakeServerCredentials(config_);
+  const std::string token = LoadBearerToken(config_);
+  const BearerTokenCheck token_check = token.empty() ? BearerTokenCheck() : BearerTokenCheck(token);
+
   metrics_ = std::make_unique<ServiceMetrics>(
       config_.metrics_address == "off" ? std::string() : config_.metrics_address);
   pool_ = std::make_unique<WorkerPool>(config_.workers);
-  service_ = std::make_unique<RegistrationServiceImpl>(config_, *metrics_, *pool_);
+  service_ = std::make_unique<RegistrationServiceImpl>(config_, *metrics_, *pool_, token_check);
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(config_.address, grpc::InsecureServerCredentials(), &port_);
+  builder.AddListeningPort(config_.address, credentials, &port_);
   builder.RegisterService(service_.get());
+  if (token_check.required()) builder.SetOption(std::make_unique<WithoutReflection>());
   // A gRPC message larger than this is refused by gRPC itself with RESOURCE_EXHAUSTED;
   // scans are meant to arrive in chunks well below it.
   builder.SetMaxReceiveMessageSize(config_.max_message_bytes);
@@ -51,9 +79,11 @@ void R3pmServer::Start() {
   }
   SetServing(false);
   spdlog::info(
-      "r3pm-server listening on {} (gRPC port {}), metrics on port {}; {} workers, "
+      "r3pm-server listening on {} (gRPC port {}, {}{}), metrics on port {}; {} workers, "
       "in-flight limit {}",
-      config_.address, port_, metrics_port(), config_.workers, config_.max_inflight);
+      config_.address, port_, TransportDescription(config_),
+      token_check.required() ? ", bearer token required, reflection off" : "", metrics_port(),
+      config_.workers, config_.max_inflight);
 }
 
 void R3pmServer::LoadAssets() {
