@@ -3,7 +3,8 @@
 find_package(gRPC CONFIG REQUIRED)
 add_library(r3pm_client STATIC scan_upload.cpp result_format.cpp channel.cpp)
 target_include_directories(r3pm_client PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(r3pm_client PUBLIC r3pm_proto r3pm_io PRIVATE r3pm_flags nlohmann_json::nlohmann_json)
+target_link_libraries(r3pm_client PUBLIC r3pm_proto r3pm_io
+                      PRIVATE r3pm_flags nlohmann_json::nlohmann_json CLI11::CLI11)
 
 add_executable(r3pm-client main.cpp)
 target_link_libraries(r3pm-client PRIVATE r3pm_flags r3pm_client CLI11::CLI11)

@@ -3,7 +3,7 @@
 //   r3pm-client stream --server host:port --cad ID SCAN... [--json]
 //   r3pm-client list | info | health [--wait SECONDS]
 // Exit code 0 on success; on failure 1 and "error: <STATUS_NAME>: <message>" on
-// stderr (2 for a bad command line or an unreadable scan file).
+// stderr (2 for a bad command line, an unreadable scan file or a bad TLS/token file).
 
 #include <grpcpp/grpcpp.h>
 
@@ -107,12 +107,10 @@ int main(int argc, char** argv) {
   CLI::App app{"r3pm-client: register 3D scans with an r3pm server"};
   app.set_version_flag("--version", R3PM_VERSION);
   app.require_subcommand(1);
-  std::string server = "localhost:50051";
+  r3pm::client::ConnectionSettings connection;
+  r3pm::client::AddConnectionFlags(app, connection);
   bool json = false;
   double timeout_s = 0;
-  app.add_option("--server", server, "Server address host:port")
-      ->envname("R3PM_SERVER")
-      ->capture_default_str();
   app.add_flag("--json", json, "Print results as JSON (one object per line)");
   app.add_option("--timeout", timeout_s, "Deadline of each call in seconds (0 = none)");
 
@@ -136,9 +134,13 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
 
-  r3pm::client::ConnectionSettings connection;
-  connection.target = server;
-  auto channel = r3pm::client::MakeChannel(connection);
+  std::shared_ptr<grpc::Channel> channel;
+  try {
+    channel = r3pm::client::MakeChannel(connection);
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
   r3pm::v1::Registration::Stub stub(channel);
 
   if (reg->parsed() || stream->parsed()) {

@@ -12,10 +12,13 @@ Needs Debian's python3-grpcio and python3-protobuf, and the stubs generated from
 proto/ (see README.md). Run as a script for a command line:
     r3pm_client.py --server HOST:PORT register --cad ID SCAN [--json]
     r3pm_client.py --server HOST:PORT list | info
+TLS and the bearer token: --tls-ca CA.pem [--tls-cert C.pem --tls-key K.pem]
+[--tls-server-name NAME] [--token-file FILE] (or R3PM_TOKEN), as for r3pm-client.
 """
 
 import argparse
 import array
+import os
 import struct
 import sys
 
@@ -52,9 +55,41 @@ def scan_chunks(header, points, chunk_points=CHUNK_POINTS):
             return
 
 
+def _read_file(path, what):
+    try:
+        with open(path, "rb") as f:
+            return f.read()
+    except OSError as error:
+        raise ValueError(f"cannot read the {what} '{path}': {error.strerror}") from None
+
+
 class Client:
-    def __init__(self, address, timeout=None):
-        self._channel = grpc.insecure_channel(address)
+    def __init__(self, address, timeout=None, tls=False, tls_ca=None, tls_cert=None,
+                 tls_key=None, tls_server_name=None, token=None):
+        """`address`: host:port. TLS when `tls` or any tls_* argument is given: the
+        server's certificate is verified against the PEM file `tls_ca` (gRPC's default
+        roots when None) and must name the host, or `tls_server_name`; `tls_cert` and
+        `tls_key` (PEM files) are the client certificate for mutual TLS. `token`: the
+        bearer token sent with every call as "authorization: Bearer <token>"."""
+        if bool(tls_cert) != bool(tls_key):
+            raise ValueError("tls_cert and tls_key go together (mutual TLS)")
+        if tls or tls_ca or tls_cert or tls_server_name:
+            credentials = grpc.ssl_channel_credentials(
+                root_certificates=_read_file(tls_ca, "CA file") if tls_ca else None,
+                private_key=_read_file(tls_key, "client key") if tls_key else None,
+                certificate_chain=_read_file(tls_cert, "client certificate") if tls_cert else None)
+            options = [("grpc.ssl_target_name_override", tls_server_name)] if tls_server_name else []
+            self._channel = grpc.secure_channel(address, credentials, options)
+        else:
+            self._channel = grpc.insecure_channel(address)
+        # Per-call metadata rather than call credentials: it works over plaintext
+        # too (behind a service mesh), where gRPC refuses call credentials.
+        self._metadata = None
+        if token is not None:
+            token = token.strip()
+            if not token:
+                raise ValueError("the bearer token is empty")
+            self._metadata = (("authorization", "Bearer " + token),)
         self._stub = pb_grpc.RegistrationStub(self._channel)
         self._timeout = timeout
 
@@ -64,20 +99,20 @@ class Client:
         coarse_method, seed)."""
         header = pb.ScanHeader(cad_id=cad_id, request_id=request_id, unit=unit,
                                options=pb.RegistrationOptions(**options))
-        return self._stub.Register(scan_chunks(header, xyz), timeout=self._timeout)
+        return self._stub.Register(scan_chunks(header, xyz), timeout=self._timeout, metadata=self._metadata)
 
     def register_stream(self, scans):
         """Registers (cad_id, xyz) pairs over one stream; yields results in order."""
         def messages():
             for cad_id, xyz in scans:
                 yield from scan_chunks(pb.ScanHeader(cad_id=cad_id), xyz)
-        return self._stub.RegisterStream(messages(), timeout=self._timeout)
+        return self._stub.RegisterStream(messages(), timeout=self._timeout, metadata=self._metadata)
 
     def list_cad_models(self):
-        return self._stub.ListCadModels(pb.ListCadModelsRequest(), timeout=self._timeout)
+        return self._stub.ListCadModels(pb.ListCadModelsRequest(), timeout=self._timeout, metadata=self._metadata)
 
     def server_info(self):
-        return self._stub.GetServerInfo(pb.GetServerInfoRequest(), timeout=self._timeout)
+        return self._stub.GetServerInfo(pb.GetServerInfoRequest(), timeout=self._timeout, metadata=self._metadata)
 
 
 _PLY_TYPES = {"char": "b", "int8": "b", "uchar": "B", "uint8": "B", "short": "h", "int16": "h",
@@ -132,6 +167,12 @@ def main(argv=None):
     parser.add_argument("--server", default="localhost:50051")
     parser.add_argument("--json", action="store_true", help="print JSON")
     parser.add_argument("--timeout", type=float, default=None, help="deadline in seconds")
+    parser.add_argument("--tls", action="store_true", help="connect with TLS")
+    parser.add_argument("--tls-ca", help="PEM CA certificates that verify the server")
+    parser.add_argument("--tls-cert", help="PEM client certificate (mutual TLS)")
+    parser.add_argument("--tls-key", help="PEM private key of --tls-cert")
+    parser.add_argument("--tls-server-name", help="name the server certificate must carry")
+    parser.add_argument("--token-file", help="file holding the bearer token (or set R3PM_TOKEN)")
     commands = parser.add_subparsers(dest="command", required=True)
     reg = commands.add_parser("register", help="register one scan file")
     reg.add_argument("--cad", required=True)
@@ -144,7 +185,19 @@ def main(argv=None):
     commands.add_parser("info", help="show the server's model and build")
     args = parser.parse_args(argv)
 
-    client = Client(args.server, timeout=args.timeout)
+    try:
+        token = os.environ.get("R3PM_TOKEN")
+        if args.token_file:
+            if token:
+                raise ValueError("the bearer token is given twice, by --token-file and by "
+                                 "R3PM_TOKEN; give one")
+            token = _read_file(args.token_file, "token file").decode("ascii")
+        client = Client(args.server, timeout=args.timeout, tls=args.tls, tls_ca=args.tls_ca,
+                        tls_cert=args.tls_cert, tls_key=args.tls_key,
+                        tls_server_name=args.tls_server_name, token=token)
+    except (ValueError, UnicodeDecodeError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     try:
         if args.command == "register":
             reply = client.register(args.cad, read_points(args.scan), request_id=args.request_id,
