@@ -1,5 +1,21 @@
 # Benchmarks: r3pm-bench (accuracy and speed against the baselines on the
 # protocols of ARCHITECTURE §6) and the Google Benchmark micro-benchmarks.
+
+# The harness as a library, so the tests check the same protocol and scoring code.
+# fpfh_ransac.cpp is its only PCL translation unit.
+find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search registration features sample_consensus)
+add_library(r3pm_bench STATIC protocol_pairs.cpp p3_manifest.cpp methods.cpp fpfh_ransac.cpp scoring.cpp report.cpp)
+target_include_directories(r3pm_bench PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(r3pm_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(r3pm_bench PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(r3pm_bench PUBLIC r3pm_core nlohmann_json::nlohmann_json PRIVATE r3pm_flags ${PCL_LIBRARIES})
+set_source_files_properties(fpfh_ransac.cpp PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds;-Wno-maybe-uninitialized")
+
+add_executable(r3pm-bench main.cpp)
+target_link_libraries(r3pm-bench PRIVATE r3pm_flags r3pm_bench CLI11::CLI11)
+target_compile_definitions(r3pm-bench PRIVATE R3PM_DEFAULT_MODEL="${R3PM_DEFAULT_MODEL}")
+install(TARGETS r3pm-bench RUNTIME DESTINATION bin)
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/micro/CMakeLists.txt)
   add_subdirectory(micro)
 endif()

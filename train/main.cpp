@@ -93,14 +93,7 @@ int main(int argc, char** argv) {
       } else {
         pool.AddGeneratedParts(kEvaluationSeedBase, std::min(eval_pairs, 200));
       }
-      r3pm::PairSettings ps;
-      ps.protocol = r3pm::PairProtocolFromString(protocol);
-      if (ps.protocol == r3pm::PairProtocol::kP1Partial) ps.source_points = ps.target_points = 1024;
-      if (ps.protocol == r3pm::PairProtocol::kP2) {
-        ps.source_points = 1024;
-        ps.scan = r3pm::train::TrainingPairSettings(r3pm::PairProtocol::kP2, 1024, eval_rotation).scan;
-      }
-      ps.max_rotation_deg = eval_rotation;
+      const r3pm::PairSettings ps = r3pm::ProtocolSettings(r3pm::PairProtocolFromString(protocol), eval_rotation);
       const auto report = r3pm::train::Evaluate(eval_model, pool, ps, eval_pairs, 7, eval_iterations, s.points, s.threads);
       auto print = [](const char* name, const r3pm::train::EvaluationSummary& e) {
         std::cout << name << ": pairs " << e.pairs << "  RRE mean " << e.rre_mean << " median " << e.rre_median

@@ -8,23 +8,10 @@
 namespace r3pm::train {
 
 PairSettings TrainingPairSettings(PairProtocol protocol, Eigen::Index points, double max_rotation_deg) {
-  PairSettings s;
-  s.protocol = protocol;
+  PairSettings s = ProtocolSettings(protocol, max_rotation_deg);
   s.source_points = points;
   s.target_points = points;
-  s.max_rotation_deg = max_rotation_deg;
   s.integer_angles = false;
-  if (protocol == PairProtocol::kP2) {
-    s.scan.viewpoints = 1;
-    s.scan.keep_min = 0.6;
-    s.scan.keep_max = 1.0;
-    s.scan.outlier_fraction = 0.03;
-    s.scan.noise_sigma = 0.004;
-    s.scan.line_step = 2;
-    s.scan.density_regions = 2;
-    s.scan.image_width = 96;
-    s.scan.image_height = 72;
-  }
   return s;
 }
 

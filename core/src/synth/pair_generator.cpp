@@ -102,6 +102,26 @@ PairProtocol PairProtocolFromString(const std::string& text) {
   throw Error(ErrorCode::kInvalidArgument, "unknown pair protocol '" + text + "' (expected p1, p1-partial or p2)");
 }
 
+PairSettings ProtocolSettings(PairProtocol protocol, double max_rotation_deg) {
+  PairSettings s;
+  s.protocol = protocol;
+  s.max_rotation_deg = max_rotation_deg;
+  if (protocol == PairProtocol::kP1Partial) s.source_points = s.target_points = 1024;
+  if (protocol == PairProtocol::kP2) {
+    s.source_points = 1024;
+    s.scan.viewpoints = 1;
+    s.scan.keep_min = 0.6;
+    s.scan.keep_max = 1.0;
+    s.scan.outlier_fraction = 0.03;
+    s.scan.noise_sigma = 0.004;
+    s.scan.line_step = 2;
+    s.scan.density_regions = 2;
+    s.scan.image_width = 96;
+    s.scan.image_height = 72;
+  }
+  return s;
+}
+
 Eigen::Matrix3d EulerRotation(double x_deg, double y_deg, double z_deg) {
   const double k = kPi / 180.0;
   return (Eigen::AngleAxisd(x_deg * k, Eigen::Vector3d::UnitX()) *

@@ -47,6 +47,14 @@ struct RegistrationPair {
   double rotation_deg = 0.0;  // angle of the ground-truth rotation
 };
 
+// The protocols of ARCHITECTURE §6 as the benchmark runs them (and the trainer
+// validates on): P1 2000 + 2000 points, clean copy; P1-partial 1024 + 1024, 70 %
+// plane crop per side, noise 0.01 clipped at 0.05; P2 a 1024-point single-view
+// laser-line scan (noise, 3 % outliers, a plane crop keeping 60-100 %, two
+// low-density patches) against 2000 CAD surface points. Integer Euler angles in
+// [0, max_rotation_deg], translation +-0.5.
+PairSettings ProtocolSettings(PairProtocol protocol, double max_rotation_deg = 45.0);
+
 // Deterministic for (shape, settings, seed): the same inputs give the same pair, bit for bit.
 RegistrationPair MakePair(const PairShape& shape, const PairSettings& settings, uint64_t seed);
 

@@ -1,0 +1,212 @@
+// r3pm-bench: accuracy and speed of R3PM against the classical baselines, all on
+// the same pairs in one process (ARCHITECTURE §6).
+//   r3pm-bench --protocol p1|p1-partial|p2|p3 --data DIR|MANIFEST|generated[:FIRST[:COUNT]]
+//              [--limit N] [--seeds S] [--methods LIST] [--threads T] [--json FILE] [--markdown FILE]
+// Exit 0 after a complete run, 2 on bad arguments or unreadable data.
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include "bench/methods.h"
+#include "bench/p3_manifest.h"
+#include "bench/report.h"
+#include "r3pm/common/error.h"
+#include "r3pm/common/rigid.h"
+#include "r3pm/io/cloud_io.h"
+#include "r3pm/pipeline/model_loading.h"
+
+namespace {
+
+using namespace r3pm;
+using namespace r3pm::bench;
+
+std::set<std::string> SplitList(const std::string& text) {
+  std::set<std::string> out;
+  std::stringstream s(text);
+  for (std::string item; std::getline(s, item, ',');)
+    if (!item.empty()) out.insert(item);
+  return out;
+}
+
+// "generated", "generated:FIRST" or "generated:FIRST:COUNT": procedural parts by seed.
+bool ParseGenerated(const std::string& data, uint64_t* first, int* count) {
+  if (data.rfind("generated", 0) != 0) return false;
+  *first = 2'000'000;  // the trainer never draws from here (held-out seeds)
+  *count = 100;
+  std::stringstream s(data.substr(std::string("generated").size()));
+  char colon;
+  if (s >> colon && colon == ':') {
+    s >> *first;
+    if (s >> colon && colon == ':') s >> *count;
+  }
+  if (!s.eof() && s.fail()) throw Error(ErrorCode::kInvalidArgument, "bad --data '" + data + "'");
+  if (*count < 1) throw Error(ErrorCode::kInvalidArgument, "--data " + data + ": count must be >= 1");
+  return true;
+}
+
+std::vector<BenchPair> BuildPairs(const std::string& protocol, const std::string& data, const std::string& classes,
+                                  const std::vector<uint64_t>& seeds, int limit, double rotation, int threads) {
+  if (protocol == "p3") {
+    P3Settings p3;
+    p3.max_rotation_deg = rotation;
+    return MakeP3Pairs(ReadManifest(data), p3, seeds, limit);
+  }
+  ProtocolRequest request;
+  request.settings = ProtocolSettings(PairProtocolFromString(protocol), rotation);
+  request.seeds = seeds;
+  request.limit = limit;
+  ShapePoolSettings pool_settings;
+  pool_settings.threads = threads;
+  ShapePool pool(pool_settings);
+  uint64_t first = 0;
+  int count = 0;
+  if (ParseGenerated(data, &first, &count)) {
+    pool.AddGeneratedParts(first, limit > 0 ? std::min(count, limit) : count);
+  } else {
+    if (!std::filesystem::is_directory(data))
+      throw Error(ErrorCode::kNotFound, "--data " + data + " is not a directory (development data such as "
+                                        "../shared/data/modelnet40_train is not shipped with R3PM)");
+    pool.AddDirectory(data, {}, SplitList(classes), limit);
+  }
+  if (pool.empty()) throw Error(ErrorCode::kInvalidArgument, "no shapes found in " + data);
+  return MakeProtocolPairs(pool, request);
+}
+
+void DumpPair(const std::filesystem::path& dir, const BenchPair& pair, const Eigen::Matrix4d& estimate) {
+  std::filesystem::create_directories(dir);
+  auto write = [&](const char* name, const Points& p) {
+    PointCloud c;
+    c.points = p;
+    WritePly(dir / name, c);
+  };
+  write("source.ply", pair.source);
+  write("target.ply", pair.target);
+  write("aligned.ply", TransformPoints(estimate, pair.source));
+}
+
+std::string CommandLine(int argc, char** argv) {
+  std::string s;
+  for (int i = 0; i < argc; ++i) s += (i ? " " : "") + std::string(argv[i]);
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"r3pm-bench: R3PM against the baselines on the protocols of ARCHITECTURE §6"};
+  std::string protocol, data, classes, methods_text = "r3pm,r3pm+gicp,icp,gicp,fpfh+gicp", json_path, md_path;
+  std::string model = R3PM_DEFAULT_MODEL, dump_dir;
+  int limit = -1, seeds = 1, threads = 1, iterations = 5;
+  Eigen::Index points = 512;
+  double rotation = 45.0;
+  app.add_option("--protocol", protocol, "p1 | p1-partial | p2 | p3")
+      ->required()
+      ->check(CLI::IsMember({"p1", "p1-partial", "p2", "p3"}));
+  app.add_option("--data", data,
+                 "Mesh / point-file directory (p1, p1-partial, p2), a P3 manifest, or generated[:FIRST[:COUNT]]")
+      ->required();
+  app.add_option("--classes", classes, "Only these sub-directories (classes) of --data, comma-separated");
+  app.add_option("--limit", limit, "Shapes (P3: manifest entries) per seed; -1 = all")->capture_default_str();
+  app.add_option("--seeds", seeds, "Seeds 1..S: one pass over the shapes each")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  app.add_option("--methods", methods_text, "Comma-separated methods")->capture_default_str();
+  app.add_option("--threads", threads, "Thread budget of each registration")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  app.add_option("--rotation", rotation, "Largest Euler angle of the initial misalignment (45, 90, 180)")
+      ->check(CLI::Range(0.0, 180.0))
+      ->capture_default_str();
+  app.add_option("--model", model, "R3PM-Net weights")->capture_default_str();
+  app.add_option("--points", points, "Network points N of r3pm")->capture_default_str();
+  app.add_option("--iterations", iterations, "Coarse iterations K of r3pm")->capture_default_str();
+  app.add_option("--json", json_path, "Write the JSON report here");
+  app.add_option("--markdown", md_path, "Write the Markdown table here");
+  app.add_option("--dump", dump_dir, "Write the first pair (source, target, r3pm+gicp result) as PLY here");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    std::vector<Method> methods;
+    for (const auto& m : SplitList(methods_text)) methods.push_back(MethodFromString(m));
+    // Report in the canonical order, whatever order the flag lists.
+    std::vector<Method> ordered;
+    for (Method m : AllMethods())
+      if (std::find(methods.begin(), methods.end(), m) != methods.end()) ordered.push_back(m);
+    if (ordered.empty()) throw Error(ErrorCode::kInvalidArgument, "--methods names no method");
+
+    const LoadedModel loaded = LoadModelOrDefault(model, model == R3PM_DEFAULT_MODEL);
+    if (loaded.is_default_initialisation)
+      std::cerr << "r3pm-bench: " << model << " not found; using the untrained seed-0 network\n";
+    const Registrar registrar(loaded.net);
+    MethodSettings settings;
+    settings.r3pm.threads = threads;
+    settings.r3pm.points = points;
+    settings.r3pm.iterations = iterations;
+    ValidateOptions(settings.r3pm);
+
+    std::vector<uint64_t> seed_list;
+    for (int s = 1; s <= seeds; ++s) seed_list.push_back(static_cast<uint64_t>(s));
+    const auto start = std::chrono::steady_clock::now();
+    const std::vector<BenchPair> pairs = BuildPairs(protocol, data, classes, seed_list, limit, rotation, threads);
+    std::cerr << "r3pm-bench: " << pairs.size() << " " << protocol << " pairs, methods " << methods_text << "\n";
+
+    std::vector<PairScore> scores;
+    NetWorkspace workspace;
+    const auto bench_start = std::chrono::steady_clock::now();
+    for (size_t i = 0; i < pairs.size(); ++i) {
+      const BenchPair& pair = pairs[i];
+      const PreparedTarget target = PrepareTarget(pair, ordered, loaded.net.get(), settings);
+      const double gt_chamfer = GroundTruthChamfer(pair, target.tree);
+      for (Method m : ordered) {
+        const MethodRun run = RunMethod(m, pair, target, registrar, settings, workspace, PairSeed(0, i));
+        scores.push_back(ScorePair(pair, target.tree, gt_chamfer, run, m));
+        if (i == 0 && m == Method::kR3pmGicp && !dump_dir.empty()) DumpPair(dump_dir, pair, run.transform);
+      }
+      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - bench_start).count();
+      if ((i + 1) % 10 == 0 || i + 1 == pairs.size()) {
+        const double eta = elapsed / static_cast<double>(i + 1) * static_cast<double>(pairs.size() - i - 1);
+        std::cerr << "  " << i + 1 << "/" << pairs.size() << " pairs, " << std::fixed << std::setprecision(0)
+                  << elapsed << " s, ETA " << eta << " s\n";
+      }
+    }
+
+    std::vector<MethodReport> reports;
+    for (Method m : ordered) {
+      std::vector<PairScore> mine;
+      for (const auto& s : scores)
+        if (s.method == ToString(m)) mine.push_back(s);
+      reports.push_back({ToString(m), Summarize(mine, seeds)});
+    }
+    RunInfo info;
+    info.protocol = protocol;
+    info.data = data;
+    info.model = model;
+    info.model_version = loaded.net->weights().model_version;
+    info.pairs = static_cast<int>(pairs.size());
+    info.seeds = seeds;
+    info.threads = threads;
+    info.max_rotation_deg = rotation;
+    info.command = CommandLine(argc, argv);
+    info.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const std::string markdown = ToMarkdown(info, reports);
+    std::cout << markdown;
+    if (!json_path.empty()) {
+      std::ofstream out(json_path);
+      out << ToJson(info, reports, scores).dump(1) << "\n";
+      if (!out) throw Error(ErrorCode::kInternal, "cannot write " + json_path);
+    }
+    if (!md_path.empty()) {
+      std::ofstream out(md_path);
+      out << markdown;
+      if (!out) throw Error(ErrorCode::kInternal, "cannot write " + md_path);
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "r3pm-bench: error: " << e.what() << "\n";
+    return 2;
+  }
+  return 0;
+}

@@ -1,0 +1,131 @@
+#include "bench/methods.h"
+
+#include "r3pm/common/error.h"
+#include "r3pm/common/stopwatch.h"
+#include "r3pm/geometry/sampling.h"
+
+namespace r3pm::bench {
+namespace {
+
+constexpr Method kMethods[] = {Method::kR3pm, Method::kR3pmGicp, Method::kIcp, Method::kGicp, Method::kFpfhGicp};
+
+Points Subsample(const Points& points, Eigen::Index n, uint64_t seed) {
+  if (points.cols() <= n) return points;
+  const auto indices = RandomIndices(points.cols(), n, seed);
+  Points out(3, static_cast<Eigen::Index>(indices.size()));
+  for (size_t i = 0; i < indices.size(); ++i) out.col(static_cast<Eigen::Index>(i)) = points.col(indices[i]);
+  return out;
+}
+
+bool Uses(const std::vector<Method>& methods, Method m) {
+  return std::find(methods.begin(), methods.end(), m) != methods.end();
+}
+
+MethodRun RunR3pm(bool refine, const BenchPair& pair, const PreparedTarget& target, const Registrar& registrar,
+                  const MethodSettings& settings, NetWorkspace& workspace, uint64_t seed) {
+  RegistrationOptions options = settings.r3pm;
+  options.fine.method = refine ? options.fine.method : FineMethod::kNone;
+  options.seed = seed;
+  PointCloud scan;
+  scan.points = pair.source;
+  const RegistrationResult r = registrar.Register(scan, *target.cad, options, &workspace);
+  MethodRun run;
+  run.transform = r.transform;
+  // The bench scores every method with the same code afterwards; the registrar's
+  // own evaluate stage is part of the product's latency, so it stays in the total.
+  run.total_ms = r.times.total_ms;
+  run.stages = {{"preprocess", r.times.preprocess_ms}, {"coarse", r.times.coarse_ms}};
+  if (refine) run.stages.push_back({"fine", r.times.fine_ms});
+  run.stages.push_back({"evaluate", r.times.evaluate_ms});
+  return run;
+}
+
+MethodRun RunFromIdentity(FineMethod fine, const BenchPair& pair, const PreparedTarget& target,
+                          const MethodSettings& settings, uint64_t seed) {
+  Stopwatch watch;
+  const Points source = Subsample(pair.source, settings.baseline_points, seed);
+  FineSettings f = settings.from_identity;
+  f.method = fine;
+  const FineResult r = RefineAlignment(source, *target.fine, Eigen::Matrix4f::Identity(), f);
+  MethodRun run;
+  run.transform = r.transform.cast<double>();
+  run.total_ms = watch.ElapsedMs();
+  run.stages = {{"fine", run.total_ms}};
+  return run;
+}
+
+MethodRun RunFpfhGicp(const BenchPair& pair, const PreparedTarget& target, const MethodSettings& settings,
+                      uint64_t seed) {
+  Stopwatch watch;
+  const FpfhResult global = FpfhRansac(pair.source, *target.fpfh, settings.fpfh, seed);
+  Stopwatch fine_watch;
+  const Points source = Subsample(pair.source, settings.baseline_points, seed);
+  FineSettings f = settings.r3pm.fine;
+  f.method = FineMethod::kGicp;
+  const FineResult r = RefineAlignment(source, *target.fine, global.transform.cast<float>(), f);
+  MethodRun run;
+  run.transform = r.transform.cast<double>();
+  run.total_ms = watch.ElapsedMs();
+  run.stages = {{"features", global.features_ms}, {"ransac", global.ransac_ms}, {"fine", fine_watch.ElapsedMs()}};
+  return run;
+}
+
+}  // namespace
+
+const char* ToString(Method method) {
+  switch (method) {
+    case Method::kR3pm: return "r3pm";
+    case Method::kR3pmGicp: return "r3pm+gicp";
+    case Method::kIcp: return "icp";
+    case Method::kGicp: return "gicp";
+    case Method::kFpfhGicp: return "fpfh+gicp";
+  }
+  return "?";
+}
+
+Method MethodFromString(const std::string& text) {
+  for (const Method m : kMethods)
+    if (text == ToString(m)) return m;
+  throw Error(ErrorCode::kInvalidArgument,
+              "unknown method '" + text + "' (known: r3pm, r3pm+gicp, icp, gicp, fpfh+gicp)");
+}
+
+std::vector<Method> AllMethods() { return {std::begin(kMethods), std::end(kMethods)}; }
+
+PreparedTarget PrepareTarget(const BenchPair& pair, const std::vector<Method>& methods, const R3pmNet* net,
+                             const MethodSettings& settings) {
+  PreparedTarget t;
+  t.tree = KdTree(pair.target);
+  if (Uses(methods, Method::kR3pm) || Uses(methods, Method::kR3pmGicp)) {
+    CadLibrarySettings cad;
+    cad.network_points = settings.r3pm.points;
+    cad.fine = settings.r3pm.fine;
+    PointCloud surface;
+    surface.points = pair.target;
+    t.cad = CadLibrary::BuildModel("target", surface, 0, net, cad);
+  }
+  if (Uses(methods, Method::kFpfhGicp) || Uses(methods, Method::kIcp) || Uses(methods, Method::kGicp))
+    t.fine = FineTarget::Build(Subsample(pair.target, settings.fine_target_points, 0), settings.r3pm.fine);
+  if (Uses(methods, Method::kFpfhGicp)) t.fpfh = FpfhTarget::Build(pair.target, settings.fpfh, 0);
+  return t;
+}
+
+MethodRun RunMethod(Method method, const BenchPair& pair, const PreparedTarget& target, const Registrar& registrar,
+                    const MethodSettings& settings, NetWorkspace& workspace, uint64_t seed) {
+  try {
+    switch (method) {
+      case Method::kR3pm: return RunR3pm(false, pair, target, registrar, settings, workspace, seed);
+      case Method::kR3pmGicp: return RunR3pm(true, pair, target, registrar, settings, workspace, seed);
+      case Method::kIcp: return RunFromIdentity(FineMethod::kIcp, pair, target, settings, seed);
+      case Method::kGicp: return RunFromIdentity(FineMethod::kGicp, pair, target, settings, seed);
+      case Method::kFpfhGicp: return RunFpfhGicp(pair, target, settings, seed);
+    }
+  } catch (const std::exception& e) {
+    MethodRun failed;
+    failed.error = e.what();
+    return failed;
+  }
+  throw Error(ErrorCode::kInternal, "unhandled method");
+}
+
+}  // namespace r3pm::bench

@@ -1,0 +1,41 @@
+#include <Eigen/Geometry>
+
+#include "bench/bench_pair.h"
+#include "r3pm/common/error.h"
+#include "r3pm/common/random.h"
+
+namespace r3pm::bench {
+
+uint64_t PairSeed(uint64_t seed, size_t shape_index) {
+  // Two rounds of the splitmix generator decorrelate neighbouring (seed, index) pairs.
+  Rng rng(seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(shape_index));
+  rng.Next();
+  return rng.Next();
+}
+
+std::vector<BenchPair> MakeProtocolPairs(const ShapePool& pool, const ProtocolRequest& request) {
+  if (pool.empty()) throw Error(ErrorCode::kInvalidArgument, "no shapes to make pairs from");
+  if (request.seeds.empty()) throw Error(ErrorCode::kInvalidArgument, "no seeds given");
+  const size_t shapes = request.limit < 0 ? pool.size()
+                                          : std::min(pool.size(), static_cast<size_t>(request.limit));
+  std::vector<BenchPair> pairs;
+  pairs.reserve(shapes * request.seeds.size());
+  for (size_t s = 0; s < request.seeds.size(); ++s) {
+    for (size_t i = 0; i < shapes; ++i) {
+      const PoolShape& shape = pool.shapes()[i];
+      RegistrationPair pair = MakePair(shape.view(), request.settings, PairSeed(request.seeds[s], i));
+      BenchPair b;
+      b.name = shape.name + "#" + std::to_string(request.seeds[s]);
+      b.shape = shape.name;
+      b.seed_index = static_cast<int>(s);
+      b.source = std::move(pair.source);
+      b.target = std::move(pair.target);
+      b.ground_truth = {pair.source_to_target};
+      b.initial_rotation_deg = pair.rotation_deg;
+      pairs.push_back(std::move(b));
+    }
+  }
+  return pairs;
+}
+
+}  // namespace r3pm::bench

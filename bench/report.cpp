@@ -1,0 +1,100 @@
+#include "bench/report.h"
+
+#include <iomanip>
+#include <sstream>
+
+namespace r3pm::bench {
+namespace {
+
+nlohmann::json Optional(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); }
+
+std::string Fixed(double v, int digits) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(digits) << v;
+  return s.str();
+}
+
+std::string Fixed(const std::optional<double>& v, int digits) { return v ? Fixed(*v, digits) : "n/a"; }
+
+}  // namespace
+
+nlohmann::json ToJson(const RunInfo& info, const std::vector<MethodReport>& methods,
+                      const std::vector<PairScore>& scores) {
+  nlohmann::json j = {{"protocol", info.protocol},
+                      {"pairs", info.pairs},
+                      {"seeds", info.seeds},
+                      {"data", info.data},
+                      {"model", info.model},
+                      {"model_version", info.model_version},
+                      {"max_rotation_deg", info.max_rotation_deg},
+                      {"threads", info.threads},
+                      {"wall_s", info.wall_s},
+                      {"command", info.command},
+                      {"std_over", info.seeds >= 2 ? "seeds" : "pairs"}};
+  nlohmann::json& out = j["methods"] = nlohmann::json::object();
+  for (const auto& [name, m] : methods) {
+    out[name] = {{"rre_mean", m.rre_mean},
+                 {"rre_std", m.rre_std},
+                 {"rre_median", m.rre_median},
+                 {"rte_mean", m.rte_mean},
+                 {"rte_std", m.rte_std},
+                 {"chamfer_mean", m.chamfer_mean},
+                 {"fitness_loose", m.fitness_loose},
+                 {"inlier_rmse_loose", Optional(m.inlier_rmse_loose)},
+                 {"fitness_tight", m.fitness_tight},
+                 {"inlier_rmse_tight", Optional(m.inlier_rmse_tight)},
+                 {"rmse_undefined_pairs_loose", m.rmse_undefined_loose},
+                 {"rmse_undefined_pairs_tight", m.rmse_undefined_tight},
+                 {"success_rate", m.success_rate},
+                 {"symmetric_success_rate", m.symmetric_success_rate},
+                 {"time_ms_median", m.time_ms_median},
+                 {"time_ms_p90", m.time_ms_p90},
+                 {"stage_ms", m.stage_ms},
+                 {"pairs", m.pairs},
+                 {"errors", m.errors}};
+  }
+  nlohmann::json& per_pair = j["per_pair"] = nlohmann::json::array();
+  for (const auto& s : scores) {
+    per_pair.push_back({{"pair", s.pair},
+                        {"method", s.method},
+                        {"seed_index", s.seed_index},
+                        {"initial_rotation_deg", s.initial_rotation_deg},
+                        {"rre", s.rre},
+                        {"rte", s.rte},
+                        {"chamfer", s.chamfer},
+                        {"fitness_tight", s.fitness_tight},
+                        {"success", s.success},
+                        {"symmetric_success", s.symmetric_success},
+                        {"time_ms", s.time_ms}});
+    if (!s.error.empty()) per_pair.back()["error"] = s.error;
+  }
+  return j;
+}
+
+std::string ToMarkdown(const RunInfo& info, const std::vector<MethodReport>& methods) {
+  std::ostringstream md;
+  md << "Protocol **" << info.protocol << "**, " << info.pairs << " pairs (" << info.seeds << " seed"
+     << (info.seeds == 1 ? "" : "s") << "), rotations up to " << info.max_rotation_deg << "°, data `" << info.data
+     << "`, model `" << info.model_version << "`, " << info.threads << " thread(s).\n\n";
+  md << "| method | RRE ° mean ± std | RRE ° median | RTE mean ± std | Chamfer | fitness / RMSE (τ 0.5) | "
+        "fitness / RMSE (tight τ) | success | sym. success | time ms median / p90 | stages (median ms) |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& [name, m] : methods) {
+    std::string stages;
+    for (const auto& [stage, ms] : m.stage_ms) stages += (stages.empty() ? "" : ", ") + stage + " " + Fixed(ms, 1);
+    md << "| " << name << " | " << Fixed(m.rre_mean, 2) << " ± " << Fixed(m.rre_std, 2) << " | "
+       << Fixed(m.rre_median, 2) << " | " << Fixed(m.rte_mean, 3) << " ± " << Fixed(m.rte_std, 3) << " | "
+       << Fixed(m.chamfer_mean, 4) << " | " << Fixed(m.fitness_loose, 3) << " / " << Fixed(m.inlier_rmse_loose, 4)
+       << " | " << Fixed(m.fitness_tight, 3) << " / " << Fixed(m.inlier_rmse_tight, 4) << " | "
+       << Fixed(100 * m.success_rate, 1) << " % | " << Fixed(100 * m.symmetric_success_rate, 1) << " % | "
+       << Fixed(m.time_ms_median, 1) << " / " << Fixed(m.time_ms_p90, 1) << " | " << stages << " |\n";
+  }
+  md << "\nSuccess: RRE < 5° and RTE < 0.05 (unit-sphere units) against the closest valid pose. "
+        "Symmetric success: Chamfer under the estimate ≤ 1.1 × Chamfer under the ground truth + 0.005; it is "
+        "generous on partial data, where wrong poses can fit better than the true one. RRE alone misleads on "
+        "symmetric shapes: a rotation about a symmetry axis is a correct registration with a large RRE. "
+        "RMSE is the mean over pairs with at least one inlier (n/a: none had one).\n";
+  return md.str();
+}
+
+}  // namespace r3pm::bench

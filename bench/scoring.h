@@ -1,0 +1,57 @@
+#pragma once
+// Scores of one registration against its ground truth, and their summary per
+// method: the figures and JSON keys of the benchmark issue, computed with the
+// shared metric definitions of ARCHITECTURE §5.
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bench/bench_pair.h"
+#include "bench/methods.h"
+
+namespace r3pm::bench {
+
+inline constexpr double kLooseTau = 0.5;           // the paper's, unit-sphere units
+inline constexpr double kTightTauFraction = 0.01;  // of the target's bounding-box diagonal
+inline constexpr double kSuccessRreDeg = 5.0;
+inline constexpr double kSuccessRte = 0.05;
+
+struct PairScore {
+  std::string pair, method;
+  int seed_index = 0;
+  double initial_rotation_deg = 0;
+  double rre = 0, rte = 0;  // against the closest valid pose
+  double chamfer = 0;
+  double fitness_loose = 0, fitness_tight = 0;
+  std::optional<double> inlier_rmse_loose, inlier_rmse_tight;  // empty: no inliers
+  bool success = false;            // RRE < 5 deg and RTE < 0.05
+  bool symmetric_success = false;  // Chamfer <= 1.1 x Chamfer(ground truth) + 0.005
+  double time_ms = 0;
+  std::vector<StageTime> stages;
+  std::string error;
+};
+
+// Chamfer of the pair under its first ground-truth pose (the reference of the
+// symmetry-robust success), computed once per pair.
+double GroundTruthChamfer(const BenchPair& pair, const KdTree& target_tree);
+
+PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, double gt_chamfer, const MethodRun& run,
+                    Method method);
+
+struct MethodSummary {
+  int pairs = 0, errors = 0;
+  double rre_mean = 0, rre_std = 0, rre_median = 0, rte_mean = 0, rte_std = 0, chamfer_mean = 0;
+  double fitness_loose = 0, fitness_tight = 0;
+  std::optional<double> inlier_rmse_loose, inlier_rmse_tight;  // over pairs that have inliers
+  int rmse_undefined_loose = 0, rmse_undefined_tight = 0;      // pairs without any inlier
+  double success_rate = 0, symmetric_success_rate = 0;
+  double time_ms_median = 0, time_ms_p90 = 0;
+  std::map<std::string, double> stage_ms;  // median per stage
+};
+
+// std is over the per-seed means when there are 2+ seeds (the paper's +-), else over pairs.
+MethodSummary Summarize(const std::vector<PairScore>& scores, int seeds);
+
+}  // namespace r3pm::bench
