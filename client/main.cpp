@@ -1,6 +1,8 @@
 // r3pm-client: registers scans with an r3pm server and queries it.
 //   r3pm-client register --server host:port --cad ID SCAN [--json]
 //   r3pm-client stream --server host:port --cad ID SCAN... [--json]
+//   r3pm-client load --server TARGET --cad ID SCAN --requests N|--duration S
+//               [--concurrency C | --rate R] [--json]
 //   r3pm-client list | info | health [--wait SECONDS]
 // Exit code 0 on success; on failure 1 and "error: <STATUS_NAME>: <message>" on
 // stderr (2 for a bad command line, an unreadable scan file or a bad TLS/token file).
@@ -13,6 +15,8 @@
 #include <thread>
 
 #include "client/channel.h"
+#include "client/load_generator.h"
+#include "client/request_flags.h"
 #include "client/result_format.h"
 #include "client/scan_upload.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -21,67 +25,11 @@
 
 namespace {
 
+using r3pm::client::AddRequestFlags;
+using r3pm::client::MakeHeader;
+using r3pm::client::RequestFlags;
+using r3pm::client::RequestIdFor;
 using r3pm::v1::StatusCodeName;
-
-struct RequestFlags {
-  std::string cad_id, unit, refine, coarse, request_id;
-  int iterations = 0, points = 0;
-  double tolerance = 0;
-  uint64_t seed = 0;
-  std::vector<double> initial_guess;
-  int64_t chunk_points = r3pm::client::kDefaultChunkPoints;
-};
-
-r3pm::v1::LengthUnit ParseUnit(const std::string& text) {
-  if (text.empty()) return r3pm::v1::LENGTH_UNIT_UNSPECIFIED;
-  if (text == "mm") return r3pm::v1::LENGTH_UNIT_MILLIMETRE;
-  if (text == "cm") return r3pm::v1::LENGTH_UNIT_CENTIMETRE;
-  if (text == "m") return r3pm::v1::LENGTH_UNIT_METRE;
-  return r3pm::v1::LENGTH_UNIT_INCH;  // "inch", the only other value CLI11 lets through
-}
-
-r3pm::v1::ScanHeader MakeHeader(const RequestFlags& f, const std::string& request_id) {
-  r3pm::v1::ScanHeader header;
-  header.set_cad_id(f.cad_id);
-  header.set_request_id(request_id);
-  header.set_unit(ParseUnit(f.unit));
-  auto* o = header.mutable_options();
-  o->set_iterations(f.iterations);
-  o->set_points(f.points);
-  o->set_tolerance(f.tolerance);
-  o->set_seed(f.seed);
-  if (f.refine == "gicp") o->set_refine(r3pm::v1::FINE_METHOD_GICP);
-  if (f.refine == "icp") o->set_refine(r3pm::v1::FINE_METHOD_ICP);
-  if (f.refine == "none") o->set_refine(r3pm::v1::FINE_METHOD_NONE);
-  if (f.coarse == "r3pm") o->set_coarse_method(r3pm::v1::COARSE_METHOD_R3PM);
-  if (f.coarse == "none") o->set_coarse_method(r3pm::v1::COARSE_METHOD_NONE);
-  if (!f.initial_guess.empty()) {
-    for (double v : f.initial_guess) o->mutable_initial_guess()->add_matrix(v);
-  }
-  return header;
-}
-
-void AddRequestFlags(CLI::App& command, RequestFlags& f) {
-  command.add_option("--cad", f.cad_id, "CAD model id (see 'list')")->required();
-  command.add_option("--unit", f.unit, "Unit of the scan; default: the CAD model's")
-      ->check(CLI::IsMember({"mm", "cm", "m", "inch"}));
-  command.add_option("--iterations", f.iterations, "Coarse iterations (0 = server default)");
-  command.add_option("--points", f.points, "Network points (0 = server default)");
-  command.add_option("--tolerance", f.tolerance, "Inlier distance in scan units (0 = default)");
-  command.add_option("--refine", f.refine, "Refinement: gicp, icp or none")
-      ->check(CLI::IsMember({"gicp", "icp", "none"}));
-  command.add_option("--coarse", f.coarse, "Coarse method: r3pm or none")
-      ->check(CLI::IsMember({"r3pm", "none"}));
-  command.add_option("--seed", f.seed, "Subsampling seed");
-  command
-      .add_option("--initial-guess", f.initial_guess,
-                  "Initial scan -> CAD transform: 16 numbers, row-major")
-      ->expected(16)
-      ->delimiter(',');
-  command.add_option("--request-id", f.request_id, "Request id (default: the server assigns one)");
-  command.add_option("--chunk-points", f.chunk_points, "Points per message")
-      ->check(CLI::Range(int64_t{1}, int64_t{1} << 24));
-}
 
 int Fail(const grpc::Status& status) {
   std::cerr << "error: " << StatusCodeName(status.error_code()) << ": " << status.error_message()
@@ -94,11 +42,6 @@ void SetDeadline(grpc::ClientContext& context, double timeout_s) {
     context.set_deadline(std::chrono::system_clock::now() +
                          std::chrono::microseconds(static_cast<int64_t>(timeout_s * 1e6)));
   }
-}
-
-std::string RequestIdFor(const RequestFlags& f, size_t index, size_t count) {
-  if (f.request_id.empty() || count == 1) return f.request_id;
-  return f.request_id + "-" + std::to_string(index);
 }
 
 }  // namespace
@@ -122,6 +65,11 @@ int main(int argc, char** argv) {
   CLI::App* stream = app.add_subcommand("stream", "Register many scan files over one stream");
   AddRequestFlags(*stream, flags);
   stream->add_option("SCANS", scans, "Scan files, registered in this order")->required();
+  CLI::App* load = app.add_subcommand("load", "Load test: Register calls with one scan, bounded");
+  AddRequestFlags(*load, flags);
+  r3pm::client::LoadSettings load_settings;
+  r3pm::client::AddLoadFlags(*load, load_settings);
+  load->add_option("SCAN", scans, "Scan file sent by every request")->required()->expected(1);
   app.add_subcommand("list", "List the server's CAD models");
   app.add_subcommand("info", "Show the server's model, build and limits");
   CLI::App* health = app.add_subcommand("health", "Health check; exit 0 only when SERVING");
@@ -143,7 +91,18 @@ int main(int argc, char** argv) {
   }
   r3pm::v1::Registration::Stub stub(channel);
 
-  if (reg->parsed() || stream->parsed()) {
+  if (load->parsed()) {
+    // A load test spreads over every address of the target unless told otherwise.
+    if (app.get_option("--lb")->count() == 0) connection.load_balancing = "round_robin";
+    if (timeout_s > 0) load_settings.timeout_s = timeout_s;
+    load_settings.chunk_points = flags.chunk_points;
+    if (const std::string problem = r3pm::client::LoadSettingsProblem(load_settings);
+        !problem.empty()) {
+      std::cerr << "error: " << problem << "\n";
+      return 2;
+    }
+  }
+  if (reg->parsed() || stream->parsed() || load->parsed()) {
     std::vector<r3pm::PointCloud> clouds;
     for (const std::string& path : scans) {
       try {
@@ -152,6 +111,17 @@ int main(int argc, char** argv) {
         std::cerr << "error: " << e.what() << "\n";
         return 2;
       }
+    }
+    if (load->parsed()) {
+      const auto report = r3pm::client::RunLoad(
+          connection, load_settings,
+          [&](int64_t i) {
+            return MakeHeader(flags, RequestIdFor(flags, static_cast<size_t>(i), 0));
+          },
+          clouds[0].points);
+      std::cout << (json ? r3pm::client::LoadReportJson(report) + "\n"
+                         : r3pm::client::FormatLoadReport(report));
+      return report.failed > 0 ? 1 : 0;
     }
     if (reg->parsed()) {
       grpc::ClientContext context;

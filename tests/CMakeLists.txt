@@ -36,3 +36,10 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt AND TARGET r3pm-server)
   add_subdirectory(server)
 endif()
+if(TARGET r3pm-micro)
+  # Smoke: the micro-benchmarks start, load the shipped model and run one fast case.
+  add_test(NAME bench.micro_smoke
+           COMMAND r3pm-micro "--benchmark_filter=^(phi_forward|kabsch)/N:256$"
+                   --benchmark_min_time=0.01)
+  set_tests_properties(bench.micro_smoke PROPERTIES TIMEOUT 120 LABELS "bench;quick")
+endif()
