@@ -61,8 +61,11 @@ TEST(Lifecycle, HealthIsNotServingUntilModelAndLibraryAreLoaded) {
 TEST(Lifecycle, ServerBinaryPrintsHelpWithEveryFlagAndItsVariable) {
   const ProcessResult help = RunProcess({R3PM_SERVER_BINARY, "--help"});
   EXPECT_EQ(help.exit_code, 0);
-  for (const char* flag : {"--address", "--metrics-address", "--model", "--cad-dir", "--workers",
-                           "--max-inflight", "--log-format", "R3PM_ADDRESS", "R3PM_MAX_INFLIGHT"}) {
+  for (const char* flag :
+       {"--address", "--metrics-address", "--model", "--cad-dir", "--workers", "--max-inflight",
+        "--log-format", "--tls-cert", "--tls-key", "--tls-client-ca", "--auth-token-file",
+        "R3PM_ADDRESS", "R3PM_MAX_INFLIGHT", "R3PM_TLS_CERT", "R3PM_TLS_KEY", "R3PM_TLS_CLIENT_CA",
+        "R3PM_AUTH_TOKEN_FILE", "R3PM_AUTH_TOKEN"}) {
     EXPECT_THAT(help.out, ::testing::HasSubstr(flag));
   }
   const ProcessResult bad = RunProcess({R3PM_SERVER_BINARY, "--log-format", "xml"});

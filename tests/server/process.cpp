@@ -71,9 +71,10 @@ ProcessResult RunProcess(const std::vector<std::string>& argv,
   return result;
 }
 
-ChildProcess::ChildProcess(const std::vector<std::string>& argv, const std::filesystem::path& log) {
+ChildProcess::ChildProcess(const std::vector<std::string>& argv, const std::filesystem::path& log,
+                           const std::vector<std::string>& env) {
   const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_ = Spawn(argv, {}, fd, fd);
+  pid_ = Spawn(argv, env, fd, fd);
   close(fd);
 }
 

@@ -24,7 +24,9 @@ ProcessResult RunProcess(const std::vector<std::string>& argv,
 // A process left running (e.g. the server), its output going to `log`.
 class ChildProcess {
  public:
-  ChildProcess(const std::vector<std::string>& argv, const std::filesystem::path& log);
+  // `env` is added to the environment, as for RunProcess.
+  ChildProcess(const std::vector<std::string>& argv, const std::filesystem::path& log,
+               const std::vector<std::string>& env = {});
   ~ChildProcess();  // SIGKILL if still running
   ChildProcess(const ChildProcess&) = delete;
   ChildProcess& operator=(const ChildProcess&) = delete;
