@@ -69,15 +69,17 @@ void MakeCa(const std::filesystem::path& dir, const std::string& name,
            "-extensions", "ca_ext"});
 }
 
+// `days` -1 makes a certificate that expired a day ago.
 void MakeLeaf(const std::filesystem::path& dir, const std::string& name, const std::string& ca,
-              const std::string& extensions, int serial, const std::filesystem::path& cnf) {
+              const std::string& extensions, int serial, const std::filesystem::path& cnf,
+              int days = 2) {
   const auto csr = dir / (name + ".csr");
   Openssl({"req", "-config", cnf.string(), "-new", "-newkey", "ec", "-pkeyopt",
            "ec_paramgen_curve:prime256v1", "-nodes", "-keyout", (dir / (name + ".key")).string(),
            "-out", csr.string(), "-subj", "/CN=" + name});
   Openssl({"x509", "-req", "-in", csr.string(), "-CA", (dir / (ca + ".pem")).string(), "-CAkey",
-           (dir / (ca + ".key")).string(), "-set_serial", std::to_string(serial), "-days", "2",
-           "-extfile", cnf.string(), "-extensions", extensions, "-out",
+           (dir / (ca + ".key")).string(), "-set_serial", std::to_string(serial), "-days",
+           std::to_string(days), "-extfile", cnf.string(), "-extensions", extensions, "-out",
            (dir / (name + ".pem")).string()});
 }
 
@@ -100,6 +102,7 @@ const TestCertificates& Certificates() {
     MakeLeaf(dir, "r3pm-test-client", "r3pm-test-ca", "client_ext", 3, cnf);
     MakeCa(dir, "unrelated-ca", cnf);
     MakeLeaf(dir, "unrelated-client", "unrelated-ca", "client_ext", 4, cnf);
+    MakeLeaf(dir, "expired-localhost", "r3pm-test-ca", "server_ext", 5, cnf, -1);
     c->ca = dir / "r3pm-test-ca.pem";
     c->server_cert = dir / "localhost.pem";
     c->server_key = dir / "localhost.key";
@@ -108,6 +111,8 @@ const TestCertificates& Certificates() {
     c->other_ca = dir / "unrelated-ca.pem";
     c->other_client_cert = dir / "unrelated-client.pem";
     c->other_client_key = dir / "unrelated-client.key";
+    c->expired_server_cert = dir / "expired-localhost.pem";
+    c->expired_server_key = dir / "expired-localhost.key";
     return c;
   }();
   return *certificates;

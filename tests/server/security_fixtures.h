@@ -17,11 +17,13 @@ namespace r3pm::testing {
 
 // One test CA with a server certificate (SAN DNS:localhost, IP:127.0.0.1) and a
 // client certificate, and a second, unrelated CA with a client certificate of its
-// own. EC P-256 keys: quick to make. Valid for two days from now.
+// own; and a server certificate that has expired. EC P-256 keys: quick to make.
+// Valid for two days from now.
 struct TestCertificates {
   TempDir dir;
   std::filesystem::path ca, server_cert, server_key, client_cert, client_key;
   std::filesystem::path other_ca, other_client_cert, other_client_key;
+  std::filesystem::path expired_server_cert, expired_server_key;  // expired yesterday
 };
 
 // Made on first use; fails the test (ADD_FAILURE) naming the openssl command that failed.

@@ -160,6 +160,10 @@ TEST(TransportSecurityFiles, EveryBadFileIsNamedAtStart) {
   }
   EXPECT_THAT(StartError(c), HasSubstr("'" + c.tls_cert.string() + "' has a corrupt PEM"));
   c = config;
+  c.tls_cert = Certificates().expired_server_cert;
+  c.tls_key = Certificates().expired_server_key;
+  EXPECT_THAT(StartError(c), HasSubstr("'" + c.tls_cert.string() + "' has expired"));
+  c = config;
   c.tls_cert = World().dir.path();  // a directory
   EXPECT_THAT(StartError(c), HasSubstr("not a regular file"));
   c = config;
@@ -202,15 +206,22 @@ TEST(TransportSecurityFiles, ServerBinaryExitsNamingTheBadFile) {
     EXPECT_THAT(out, HasSubstr("cannot start"));
     EXPECT_THAT(out, HasSubstr(garbage.string()));
   }
-  {  // by the R3PM_* variables
-    const auto [code, out] =
-        RunServerBinary({},
-                        {"R3PM_TLS_CERT=" + Certificates().server_cert.string(),
-                         "R3PM_TLS_KEY=" + key, "R3PM_TLS_CLIENT_CA=" + garbage.string()},
-                        "bad-env.log");
+  {  // by the R3PM_* variables; a key others may read is worth a warning
+    const auto readable_key = World().dir / "readable.key";
+    std::filesystem::copy_file(key, readable_key,
+                               std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::permissions(readable_key, std::filesystem::perms::owner_read |
+                                                   std::filesystem::perms::group_read |
+                                                   std::filesystem::perms::others_read);
+    const auto [code, out] = RunServerBinary(
+        {},
+        {"R3PM_TLS_CERT=" + Certificates().server_cert.string(),
+         "R3PM_TLS_KEY=" + readable_key.string(), "R3PM_TLS_CLIENT_CA=" + garbage.string()},
+        "bad-env.log");
     ASSERT_TRUE(code.has_value()) << "the server did not exit: " << out;
     EXPECT_NE(*code, 0);
     EXPECT_THAT(out, HasSubstr("TLS client CA (--tls-client-ca) '" + garbage.string() + "'"));
+    EXPECT_THAT(out, HasSubstr("'" + readable_key.string() + "' is readable by other users"));
   }
   {  // a half-given pair is a command-line error
     const auto [code, out] = RunServerBinary({"--tls-key", key}, {}, "half-pair.log");
