@@ -223,6 +223,18 @@ TEST(TransportSecurityFiles, ServerBinaryExitsNamingTheBadFile) {
     EXPECT_THAT(out, HasSubstr("TLS client CA (--tls-client-ca) '" + garbage.string() + "'"));
     EXPECT_THAT(out, HasSubstr("'" + readable_key.string() + "' is readable by other users"));
   }
+  {  // the token from R3PM_AUTH_TOKEN is checked too, and may not come twice
+    const auto [code, out] = RunServerBinary({}, {"R3PM_AUTH_TOKEN=short"}, "short-token.log");
+    ASSERT_TRUE(code.has_value()) << "the server did not exit: " << out;
+    EXPECT_NE(*code, 0);
+    EXPECT_THAT(out, HasSubstr("R3PM_AUTH_TOKEN has 5 characters"));
+    const auto [twice_code, twice_out] =
+        RunServerBinary({"--auth-token-file", garbage.string()},
+                        {"R3PM_AUTH_TOKEN=0123456789abcdef0123"}, "token-twice.log");
+    ASSERT_TRUE(twice_code.has_value()) << "the server did not exit: " << twice_out;
+    EXPECT_EQ(*twice_code, 2);
+    EXPECT_THAT(twice_out, HasSubstr("the bearer token is given twice"));
+  }
   {  // a half-given pair is a command-line error
     const auto [code, out] = RunServerBinary({"--tls-key", key}, {}, "half-pair.log");
     ASSERT_TRUE(code.has_value()) << "the server did not exit: " << out;
