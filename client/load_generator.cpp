@@ -294,9 +294,14 @@ void AddLoadFlags(CLI::App& command, LoadSettings& s) {
   command.add_option("--concurrency", s.concurrency,
                      "Closed loop: requests kept in flight (default 1)");
   command.add_option("--rate", s.rate, "Open loop: requests started per second");
-  command.add_option("--arrivals", s.arrivals, "Open loop: poisson or fixed inter-arrival times")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, Arrivals>{
-          {"poisson", Arrivals::kPoisson}, {"fixed", Arrivals::kFixed}}));
+  command
+      .add_option_function<std::string>(
+          "--arrivals",
+          [&s](const std::string& v) {
+            s.arrivals = v == "fixed" ? Arrivals::kFixed : Arrivals::kPoisson;
+          },
+          "Open loop: poisson or fixed inter-arrival times (default poisson)")
+      ->check(CLI::IsMember({"poisson", "fixed"}));
   command.add_option("--arrival-seed", s.arrival_seed, "Open loop: seed of the Poisson arrivals");
   command
       .add_option("--max-inflight", s.max_inflight,
