@@ -124,6 +124,10 @@ int main(int argc, char** argv) {
   app.add_option("--model", model, "R3PM-Net weights")->capture_default_str();
   app.add_option("--points", points, "Network points N of r3pm")->capture_default_str();
   app.add_option("--iterations", iterations, "Coarse iterations K of r3pm")->capture_default_str();
+  int fpfh_iterations = MethodSettings{}.fpfh.max_iterations;
+  app.add_option("--fpfh-iterations", fpfh_iterations, "RANSAC hypotheses of fpfh+gicp")
+      ->check(CLI::Range(1, 10'000'000))
+      ->capture_default_str();
   app.add_option("--json", json_path, "Write the JSON report here");
   app.add_option("--markdown", md_path, "Write the Markdown table here");
   app.add_option("--dump", dump_dir, "Write the first pair (source, target, r3pm+gicp result) as PLY here");
@@ -146,6 +150,7 @@ int main(int argc, char** argv) {
     settings.r3pm.threads = threads;
     settings.r3pm.points = points;
     settings.r3pm.iterations = iterations;
+    settings.fpfh.max_iterations = fpfh_iterations;
     ValidateOptions(settings.r3pm);
 
     std::vector<uint64_t> seed_list;

@@ -6,7 +6,9 @@
 namespace r3pm::bench {
 namespace {
 
-nlohmann::json Optional(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); }
+using Json = nlohmann::ordered_json;  // keys in the documented order
+
+Json Optional(const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); }
 
 std::string Fixed(double v, int digits) {
   std::ostringstream s;
@@ -18,9 +20,9 @@ std::string Fixed(const std::optional<double>& v, int digits) { return v ? Fixed
 
 }  // namespace
 
-nlohmann::json ToJson(const RunInfo& info, const std::vector<MethodReport>& methods,
+nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodReport>& methods,
                       const std::vector<PairScore>& scores) {
-  nlohmann::json j = {{"protocol", info.protocol},
+  Json j = {{"protocol", info.protocol},
                       {"pairs", info.pairs},
                       {"seeds", info.seeds},
                       {"data", info.data},
@@ -31,7 +33,7 @@ nlohmann::json ToJson(const RunInfo& info, const std::vector<MethodReport>& meth
                       {"wall_s", info.wall_s},
                       {"command", info.command},
                       {"std_over", info.seeds >= 2 ? "seeds" : "pairs"}};
-  nlohmann::json& out = j["methods"] = nlohmann::json::object();
+  Json& out = j["methods"] = Json::object();
   for (const auto& [name, m] : methods) {
     out[name] = {{"rre_mean", m.rre_mean},
                  {"rre_std", m.rre_std},
@@ -53,7 +55,7 @@ nlohmann::json ToJson(const RunInfo& info, const std::vector<MethodReport>& meth
                  {"pairs", m.pairs},
                  {"errors", m.errors}};
   }
-  nlohmann::json& per_pair = j["per_pair"] = nlohmann::json::array();
+  Json& per_pair = j["per_pair"] = Json::array();
   for (const auto& s : scores) {
     per_pair.push_back({{"pair", s.pair},
                         {"method", s.method},

@@ -22,7 +22,7 @@ struct MethodReport {
   MethodSummary summary;
 };
 
-nlohmann::json ToJson(const RunInfo& info, const std::vector<MethodReport>& methods,
+nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodReport>& methods,
                       const std::vector<PairScore>& scores);
 std::string ToMarkdown(const RunInfo& info, const std::vector<MethodReport>& methods);
 

@@ -36,6 +36,14 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt AND TARGET r3pm-server)
   add_subdirectory(server)
 endif()
+if(TARGET r3pm_bench)
+  r3pm_test(test_bench bench r3pm_bench)
+  # The harness end to end: a tiny P2 run writes the report files; bad arguments fail clearly.
+  add_test(NAME bench.r3pm_bench_smoke
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_smoke.py $<TARGET_FILE:r3pm-bench>
+                   ${R3PM_SOURCE_DIR})
+  set_tests_properties(bench.r3pm_bench_smoke PROPERTIES TIMEOUT 300 LABELS "bench")
+endif()
 if(TARGET r3pm-micro)
   # Smoke: the micro-benchmarks start, load the shipped model and run one fast case.
   add_test(NAME bench.micro_smoke

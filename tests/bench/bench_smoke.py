@@ -1,0 +1,38 @@
+#!/usr/bin/python3
+"""r3pm-bench as a user runs it: a tiny P2 run on generated parts writes a JSON
+report with the documented keys and a Markdown table; bad arguments exit 2."""
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+bench, source = sys.argv[1], Path(sys.argv[2])
+KEYS = ["rre_mean", "rre_std", "rte_mean", "rte_std", "chamfer_mean", "fitness_loose", "inlier_rmse_loose",
+        "fitness_tight", "inlier_rmse_tight", "success_rate", "time_ms_median", "time_ms_p90", "stage_ms"]
+
+with tempfile.TemporaryDirectory() as tmp:
+    out, md = Path(tmp) / "p2.json", Path(tmp) / "p2.md"
+    run = subprocess.run([bench, "--protocol", "p2", "--data", "generated:2000000:2", "--seeds", "2",
+                          "--methods", "gicp,r3pm+gicp,r3pm,icp", "--json", str(out), "--markdown", str(md),
+                          "--dump", str(Path(tmp) / "dump")], capture_output=True, text=True, timeout=280)
+    assert run.returncode == 0, run.stderr
+    report = json.loads(out.read_text())
+    assert report["protocol"] == "p2" and report["pairs"] == 4, report
+    assert list(report["methods"]) == ["r3pm", "r3pm+gicp", "icp", "gicp"], list(report["methods"])
+    for name, m in report["methods"].items():
+        missing = [k for k in KEYS if k not in m]
+        assert not missing, (name, missing)
+        assert 0.0 <= m["success_rate"] <= 1.0 and m["pairs"] == 4, (name, m)
+    assert len(report["per_pair"]) == 16
+    assert "| r3pm+gicp |" in md.read_text()
+    for f in ["source.ply", "target.ply", "aligned.ply"]:
+        assert (Path(tmp) / "dump" / f).stat().st_size > 0, f
+
+for bad, needle in [(["--protocol", "p9", "--data", "x"], "p9"),
+                    (["--protocol", "p1", "--data", "/nonexistent"], "not a directory"),
+                    (["--protocol", "p3", "--data", "/nonexistent.json"], "cannot open manifest"),
+                    (["--protocol", "p2", "--data", "generated", "--methods", "magic"], "unknown method")]:
+    run = subprocess.run([bench] + bad, capture_output=True, text=True, timeout=60)
+    assert run.returncode != 0 and needle in run.stderr, (bad, run.returncode, run.stderr)
+print("ok")

@@ -1,0 +1,312 @@
+// r3pm-bench's protocol generators, scoring and P3 manifest loader.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <fstream>
+
+#include "bench/bench_pair.h"
+#include "bench/methods.h"
+#include "bench/p3_manifest.h"
+#include "bench/report.h"
+#include "bench/scoring.h"
+#include "r3pm/common/error.h"
+#include "r3pm/common/rigid.h"
+#include "r3pm/geometry/kdtree.h"
+#include "r3pm/io/cloud_io.h"
+#include "r3pm/pipeline/model_loading.h"
+#include "support/temp_dir.h"
+
+namespace r3pm::bench {
+namespace {
+
+ShapePool GeneratedPool(int count) {
+  ShapePoolSettings s;
+  s.part_resolution = 24;  // coarse parts: enough for protocol checks, quick to build
+  ShapePool pool(s);
+  pool.AddGeneratedParts(2'000'000, count);
+  return pool;
+}
+
+ProtocolRequest Request(PairProtocol protocol, std::vector<uint64_t> seeds, int limit = -1) {
+  ProtocolRequest r;
+  r.settings = ProtocolSettings(protocol);
+  r.seeds = std::move(seeds);
+  r.limit = limit;
+  return r;
+}
+
+bool BitEqual(const Points& a, const Points& b) {
+  return a.cols() == b.cols() && std::equal(a.data(), a.data() + a.size(), b.data());
+}
+
+TEST(BenchProtocols, PairIsReproducibleBitForBitFromSeedAndShape) {
+  const ShapePool pool = GeneratedPool(3);
+  for (PairProtocol p : {PairProtocol::kP1, PairProtocol::kP1Partial, PairProtocol::kP2}) {
+    const auto a = MakeProtocolPairs(pool, Request(p, {1, 2}));
+    const auto b = MakeProtocolPairs(pool, Request(p, {1, 2}));
+    // A smaller --limit or a different seed list leaves the pair of (seed 2, shape 0) as it was.
+    const auto c = MakeProtocolPairs(pool, Request(p, {2}, 1));
+    ASSERT_EQ(a.size(), 6u);
+    ASSERT_EQ(c.size(), 1u);
+    for (size_t i = 0; i < a.size(); ++i) {
+      EXPECT_TRUE(BitEqual(a[i].source, b[i].source)) << ToString(p) << " pair " << i;
+      EXPECT_TRUE(BitEqual(a[i].target, b[i].target));
+      EXPECT_EQ(a[i].ground_truth.front(), b[i].ground_truth.front());
+    }
+    EXPECT_TRUE(BitEqual(a[3].source, c[0].source)) << ToString(p);
+    EXPECT_EQ(a[3].ground_truth.front(), c[0].ground_truth.front());
+    EXPECT_NE(a[0].ground_truth.front(), a[3].ground_truth.front()) << "seeds must differ";
+  }
+}
+
+TEST(BenchProtocols, SizesFollowArchitecture) {
+  const ShapePool pool = GeneratedPool(1);
+  const auto p1 = MakeProtocolPairs(pool, Request(PairProtocol::kP1, {1}));
+  EXPECT_EQ(p1[0].source.cols(), 2000);
+  EXPECT_EQ(p1[0].target.cols(), 2000);
+  const auto partial = MakeProtocolPairs(pool, Request(PairProtocol::kP1Partial, {1}));
+  // 1024 points per side, drawn from what the 70 % crop keeps.
+  EXPECT_EQ(partial[0].source.cols(), 1024);
+  EXPECT_EQ(partial[0].target.cols(), 1024);
+  EXPECT_LE(partial[0].initial_rotation_deg, 45.0 * std::sqrt(3.0));
+}
+
+TEST(BenchProtocols, BadRequestsThrow) {
+  const ShapePool empty;
+  EXPECT_THROW(MakeProtocolPairs(empty, Request(PairProtocol::kP1, {1})), Error);
+  const ShapePool pool = GeneratedPool(1);
+  EXPECT_THROW(MakeProtocolPairs(pool, Request(PairProtocol::kP1, {})), Error);
+}
+
+class BenchScoring : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    pair_ = MakeProtocolPairs(GeneratedPool(1), Request(PairProtocol::kP1, {3})).front();
+    tree_ = KdTree(pair_.target);
+    gt_chamfer_ = GroundTruthChamfer(pair_, tree_);
+  }
+  PairScore Score(const Eigen::Matrix4d& estimate) {
+    MethodRun run;
+    run.transform = estimate;
+    return ScorePair(pair_, tree_, gt_chamfer_, run, Method::kR3pmGicp);
+  }
+  BenchPair pair_;
+  KdTree tree_;
+  double gt_chamfer_ = 0;
+};
+
+TEST_F(BenchScoring, GroundTruthScoresZeroErrorAndSuccess) {
+  const PairScore s = Score(pair_.ground_truth.front());
+  EXPECT_NEAR(s.rre, 0.0, 1e-3);
+  EXPECT_NEAR(s.rte, 0.0, 1e-9);
+  EXPECT_TRUE(s.success);
+  EXPECT_TRUE(s.symmetric_success);
+  EXPECT_DOUBLE_EQ(s.fitness_loose, 1.0);
+  EXPECT_DOUBLE_EQ(s.fitness_tight, 1.0);  // P1 is an exact copy
+  ASSERT_TRUE(s.inlier_rmse_tight.has_value());
+  EXPECT_LT(*s.inlier_rmse_tight, 1e-5);
+}
+
+TEST_F(BenchScoring, WrongPoseFailsWithItsError) {
+  Eigen::Matrix4d off = pair_.ground_truth.front();
+  off.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+                              off.topLeftCorner<3, 3>();
+  const PairScore s = Score(off);
+  EXPECT_NEAR(s.rre, 0.2 * 180.0 / 3.14159265358979323846, 1e-3);
+  EXPECT_FALSE(s.success);
+  Eigen::Matrix4d shifted = pair_.ground_truth.front();
+  shifted(0, 3) += 0.06;
+  const PairScore t = Score(shifted);
+  EXPECT_NEAR(t.rte, 0.06, 1e-9);
+  EXPECT_FALSE(t.success);
+}
+
+TEST_F(BenchScoring, ClosestOfSeveralValidPosesAndSymmetryAxis) {
+  // A second valid pose (the part turned 180 deg about z): an estimate equal to it succeeds.
+  Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
+  turn.topLeftCorner<3, 3>() = Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix4d alternative = turn * pair_.ground_truth.front();
+  EXPECT_FALSE(Score(alternative).success);
+  pair_.ground_truth.push_back(alternative);
+  EXPECT_TRUE(Score(alternative).success);
+  pair_.ground_truth.pop_back();
+  // With z as the symmetry axis, any turn about it (through the origin) is right in rotation.
+  pair_.symmetry_axis = Eigen::Vector3d::UnitZ();
+  EXPECT_NEAR(Score(alternative).rre, 0.0, 1e-6);
+}
+
+TEST_F(BenchScoring, SummaryOverSeedsAndPairs) {
+  std::vector<PairScore> scores;
+  for (int seed = 0; seed < 2; ++seed)
+    for (int i = 0; i < 3; ++i) {
+      PairScore s = Score(pair_.ground_truth.front());
+      s.seed_index = seed;
+      s.rre = seed == 0 ? 1.0 : 3.0;  // per-seed means 1 and 3: std sqrt(2)
+      s.success = seed == 0;
+      s.time_ms = 10.0 * (i + 1);
+      s.stages = {{"coarse", 5.0 * (i + 1)}};
+      scores.push_back(s);
+    }
+  const MethodSummary m = Summarize(scores, 2);
+  EXPECT_EQ(m.pairs, 6);
+  EXPECT_DOUBLE_EQ(m.rre_mean, 2.0);
+  EXPECT_NEAR(m.rre_std, std::sqrt(2.0), 1e-12);
+  EXPECT_DOUBLE_EQ(m.success_rate, 0.5);
+  EXPECT_DOUBLE_EQ(m.time_ms_median, 20.0);
+  EXPECT_DOUBLE_EQ(m.time_ms_p90, 30.0);
+  EXPECT_DOUBLE_EQ(m.stage_ms.at("coarse"), 10.0);
+  // The JSON carries the issue's stable keys.
+  RunInfo info;
+  info.protocol = "p1";
+  info.pairs = 6;
+  info.seeds = 2;
+  const auto j = ToJson(info, {{"r3pm+gicp", m}}, scores);
+  for (const char* key : {"rre_mean", "rre_std", "rte_mean", "rte_std", "chamfer_mean", "fitness_loose",
+                          "inlier_rmse_loose", "fitness_tight", "inlier_rmse_tight", "success_rate",
+                          "time_ms_median", "time_ms_p90", "stage_ms"})
+    EXPECT_TRUE(j["methods"]["r3pm+gicp"].contains(key)) << key;
+  EXPECT_EQ(j["protocol"], "p1");
+  EXPECT_EQ(j["per_pair"].size(), 6u);
+}
+
+TEST(BenchMethods, EveryMethodRegistersAnEasyPairAndFailuresAreScored) {
+  ProtocolRequest request = Request(PairProtocol::kP1, {1});
+  request.settings.max_rotation_deg = 10;  // inside every method's basin, ICP included
+  request.settings.max_translation = 0.05;
+  const BenchPair pair = MakeProtocolPairs(GeneratedPool(1), request).front();
+  const LoadedModel model = LoadModelOrDefault(R3PM_DEFAULT_MODEL, true);
+  const Registrar registrar(model.net);
+  MethodSettings settings;
+  const PreparedTarget target = PrepareTarget(pair, AllMethods(), model.net.get(), settings);
+  const double gt_chamfer = GroundTruthChamfer(pair, target.tree);
+  NetWorkspace workspace;
+  for (Method m : AllMethods()) {
+    const MethodRun run = RunMethod(m, pair, target, registrar, settings, workspace, 7);
+    EXPECT_TRUE(run.error.empty()) << ToString(m) << ": " << run.error;
+    EXPECT_GT(run.total_ms, 0.0) << ToString(m);
+    const PairScore s = ScorePair(pair, target.tree, gt_chamfer, run, m);
+    // A generated part may be symmetric, and a baseline may land on a turned twin:
+    // that is right by the Chamfer criterion.
+    if (m != Method::kR3pm) {
+      EXPECT_TRUE(s.success || s.symmetric_success) << ToString(m) << " RRE " << s.rre << " RTE " << s.rte;
+    }
+  }
+  // A method that throws is reported with its error and scored as a failure.
+  BenchPair tiny = pair;
+  tiny.source = pair.source.leftCols(5);
+  const MethodRun failed = RunMethod(Method::kGicp, tiny, target, registrar, settings, workspace, 7);
+  EXPECT_FALSE(failed.error.empty());
+  EXPECT_FALSE(ScorePair(tiny, target.tree, gt_chamfer, failed, Method::kGicp).success);
+  EXPECT_THROW(MethodFromString("ransac"), Error);
+}
+
+// --- P3 manifests -------------------------------------------------------------
+
+void WriteText(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream(path) << text;
+}
+
+TEST(P3Manifest, StanfordConfConventionIsTheConjugateQuaternion) {
+  // q = 90 deg about z, written (qx, qy, qz, qw). R(q)^T maps x to -y.
+  const double h = std::sqrt(0.5);
+  const Eigen::Matrix4d pose = StanfordConfPose({1, 2, 3}, {0, 0, h, h});
+  const Eigen::Vector4d x = pose * Eigen::Vector4d(1, 0, 0, 1);
+  EXPECT_NEAR((x.head<3>() - Eigen::Vector3d(1, 1, 3)).norm(), 0.0, 1e-12);
+}
+
+TEST(P3Manifest, PairsPutTheScanOnTheCadModel) {
+  testing::TempDir dir;
+  // The CAD model: a generated part (in mm); the scan: its points in a scanner frame, in cm.
+  const ShapePool pool = GeneratedPool(1);
+  PointCloud cad;
+  cad.points = 50.0f * pool.shapes()[0].surface;
+  WritePly(dir / "part.ply", cad);
+  const Eigen::Vector3d t(12, -7, 30);
+  const Eigen::Vector4d q = Eigen::Vector4d(0.2, -0.4, 0.1, 0.9).normalized();  // qx qy qz qw
+  const Eigen::Matrix4d scan_to_cad = StanfordConfPose(t, q);
+  PointCloud scan;
+  scan.points = 0.1f * TransformPoints(InverseRigid(scan_to_cad), cad.points.leftCols(800));  // mm -> cm
+  WritePly(dir / "scan.ply", scan);
+  WriteText(dir / "poses.conf", "camera 0 0 0 0 0 0 1\nbmesh scan.ply " + std::to_string(t.x()) + " " +
+                                    std::to_string(t.y()) + " " + std::to_string(t.z()) + " " +
+                                    std::to_string(q[0]) + " " + std::to_string(q[1]) + " " +
+                                    std::to_string(q[2]) + " " + std::to_string(q[3]) + "\n");
+  // The scan's pose in cad units (t in mm): poses apply after the unit change.
+  WriteText(dir / "m.json", R"({"name": "t", "root": ".", "pairs": [
+    {"scan": "scan.ply", "cad": "part.ply", "scan_unit": "cm", "cad_unit": "mm",
+     "poses": [{"bun_conf": "poses.conf"}]}]})");
+  const Manifest m = ReadManifest(dir / "m.json");
+  ASSERT_EQ(m.entries.size(), 1u);
+  const auto pairs = MakeP3Pairs(m, {}, {1, 2}, -1);
+  ASSERT_EQ(pairs.size(), 2u);
+  for (const auto& p : pairs) {
+    // Under its ground truth every scan point lies on the CAD model (unit-sphere units).
+    const Points aligned = TransformPoints(p.ground_truth.front(), p.source);
+    const KdTree tree(p.target);
+    double worst = 0;
+    for (const auto& n : tree.NearestAll(aligned))
+      worst = std::max(worst, std::sqrt(static_cast<double>(n.squared_distance)));
+    EXPECT_LT(worst, 1e-3) << p.name;
+    EXPECT_GT(p.initial_rotation_deg, 0.0);
+  }
+  EXPECT_NE(pairs[0].ground_truth.front(), pairs[1].ground_truth.front());
+}
+
+TEST(P3Manifest, BadManifestsNameTheProblem) {
+  testing::TempDir dir;
+  PointCloud c;
+  c.points = Points::Random(3, 32);
+  WritePly(dir / "a.ply", c);
+  auto expect_error = [&](const std::string& json, const std::string& needle) {
+    WriteText(dir / "m.json", json);
+    try {
+      ReadManifest(dir / "m.json");
+      ADD_FAILURE() << "accepted: " << json;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  expect_error("{not json", "not valid JSON");
+  expect_error(R"({"name": "x", "pairs": []})", "'pairs'");
+  expect_error(R"({"name": "x", "pairs": [{"scan": "a.ply", "cad": "missing.ply", "scan_unit": "mm",
+               "cad_unit": "mm", "poses": [{"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}]}]})",
+               "missing.ply");
+  expect_error(R"({"name": "x", "pairs": [{"scan": "a.ply", "cad": "a.ply", "scan_unit": "mm",
+               "cad_unit": "mm", "poses": [{"matrix": [2,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}]}]})",
+               "not a rigid transform");
+  expect_error(R"({"name": "x", "pairs": [{"scan": "a.ply", "cad": "a.ply", "scan_unit": "furlong",
+               "cad_unit": "mm", "poses": [{"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}]}]})",
+               "pairs[0]");
+  expect_error(R"({"name": "x", "pairs": [{"scan": "a.ply", "cad": "a.ply", "scan_unit": "mm",
+               "cad_unit": "mm", "poses": [{"bun_conf": "a.ply"}]}]})",
+               "no 'bmesh a.ply' line");
+  expect_error(R"({"name": "x", "root": "nowhere", "pairs": []})", "is not there");
+}
+
+// The shipped bunny manifest, checked against the real scans when the development
+// data is present: the ground truth puts each scan within a few mm of the reconstruction.
+TEST(P3Manifest, StanfordBunnyGroundTruthFitsTheReconstruction) {
+  const std::filesystem::path manifest = std::filesystem::path(R3PM_SOURCE_DIR) / "bench/manifests/stanford_bunny.json";
+  Manifest m;
+  try {
+    m = ReadManifest(manifest);
+  } catch (const Error& e) {
+    GTEST_SKIP() << "Stanford bunny data not present: " << e.what();
+  }
+  ASSERT_EQ(m.entries.size(), 10u);
+  const TriangleMesh zipper = ReadMesh(m.entries[0].cad);
+  const KdTree tree(zipper.vertices);
+  for (const auto& e : m.entries) {
+    const PointCloud scan = ReadPointCloud(e.scan);
+    Points every20(3, scan.size() / 20);
+    for (Eigen::Index i = 0; i < every20.cols(); ++i) every20.col(i) = scan.points.col(20 * i);
+    std::vector<float> d;
+    for (const auto& n : tree.NearestAll(TransformPoints(e.poses.front(), every20))) d.push_back(std::sqrt(n.squared_distance));
+    std::nth_element(d.begin(), d.begin() + static_cast<long>(d.size() / 2), d.end());
+    EXPECT_LT(d[d.size() / 2], 0.002) << e.scan << ": median distance in metres";
+  }
+}
+
+}  // namespace
+}  // namespace r3pm::bench
