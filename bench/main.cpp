@@ -194,6 +194,7 @@ int main(int argc, char** argv) {
     info.pairs = static_cast<int>(pairs.size());
     info.seeds = seeds;
     info.threads = threads;
+    info.network_points = static_cast<long>(points);
     info.max_rotation_deg = rotation;
     info.command = CommandLine(argc, argv);
     info.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

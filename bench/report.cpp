@@ -30,6 +30,7 @@ nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodRepor
                       {"model_version", info.model_version},
                       {"max_rotation_deg", info.max_rotation_deg},
                       {"threads", info.threads},
+                      {"network_points", info.network_points},
                       {"wall_s", info.wall_s},
                       {"command", info.command},
                       {"std_over", info.seeds >= 2 ? "seeds" : "pairs"}};

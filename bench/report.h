@@ -13,6 +13,7 @@ namespace r3pm::bench {
 struct RunInfo {
   std::string protocol, data, model, model_version, command;
   int pairs = 0, seeds = 0, threads = 1;
+  long network_points = 512;  // N of r3pm
   double max_rotation_deg = 45;
   double wall_s = 0;
 };
