@@ -16,8 +16,9 @@ packages=(
   python3 python3-grpcio python3-grpc-tools python3-protobuf
 )
 # libtorch is only for r3pm-train; a real BLAS makes it ~30x faster (TOOLCHAIN.md).
+# matplotlib draws the benchmark plots. Server images need neither.
 if [[ "${1:-}" != "--no-trainer" ]]; then
-  packages+=(libtorch-dev libopenblas0-openmp)
+  packages+=(libtorch-dev libopenblas0-openmp python3-matplotlib)
 fi
 
 missing=()

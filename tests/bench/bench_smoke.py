@@ -28,6 +28,12 @@ with tempfile.TemporaryDirectory() as tmp:
     assert "| r3pm+gicp |" in md.read_text()
     for f in ["source.ply", "target.ply", "aligned.ply"]:
         assert (Path(tmp) / "dump" / f).stat().st_size > 0, f
+    # The report's plots are drawn from these files.
+    plots = source / "bench" / "plots.py"
+    for args in (["success", "s.png", str(out)], ["timing", "t.png", str(out)], ["pair", "p.png", str(Path(tmp) / "dump")]):
+        args[1] = str(Path(tmp) / args[1])
+        run = subprocess.run(["/usr/bin/python3", str(plots)] + args, capture_output=True, text=True, timeout=120)
+        assert run.returncode == 0 and Path(args[1]).stat().st_size > 10000, (args, run.stderr)
 
 for bad, needle in [(["--protocol", "p9", "--data", "x"], "p9"),
                     (["--protocol", "p1", "--data", "/nonexistent"], "not a directory"),
