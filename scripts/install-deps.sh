@@ -12,7 +12,7 @@ packages=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   prometheus-cpp-dev
   libssl-dev openssl
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev yamllint
   python3 python3-grpcio python3-grpc-tools python3-protobuf
 )
 # libtorch is only for r3pm-train; a real BLAS makes it ~30x faster (TOOLCHAIN.md).

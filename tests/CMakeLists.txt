@@ -51,3 +51,5 @@ if(TARGET r3pm-micro)
                    --benchmark_min_time=0.01)
   set_tests_properties(bench.micro_smoke PROPERTIES TIMEOUT 120 LABELS "bench;quick")
 endif()
+# Deployment files: dashboard vs exported metrics, compose vs Prometheus, manifests.
+include(${CMAKE_CURRENT_SOURCE_DIR}/deploy/deploy_tests.cmake)
