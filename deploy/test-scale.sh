@@ -1,0 +1,244 @@
+#!/usr/bin/env bash
+# Horizontal scale and faults, measured with host binaries on loopback:
+#   deploy/test-scale.sh [BUILD_DIR] [--requests N] [--concurrency C] [--json FILE]
+# BUILD_DIR (default build/release) holds server/r3pm-server and client/r3pm-client.
+#
+# 1. throughput: 1 and then 3 r3pm-server processes (--workers 1 each), the
+#    client's closed-loop load (`r3pm-client load`, round_robin over an ipv4:
+#    target) at fixed concurrency C for N requests; speedup 3 vs 1, the ideal on
+#    this machine (min(3, cores)), server CPU-seconds per request.
+# 2. kill -9 one of 3 replicas once a third of the requests are done, with the
+#    client's retry policy (--retries 3, UNAVAILABLE) and without it.
+# 3. SIGTERM one of 3 under load (rolling update): its in-flight requests finish,
+#    it exits 0, new requests go to the other two; with and without retries.
+# Prints a table; exits 1 when a run with retries lost a request, a drained
+# replica did not exit 0 or a server could not start.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=build/release
+requests=60
+concurrency=6
+json_out=""
+while (($#)); do
+  case "$1" in
+    --requests) requests=$2; shift ;;
+    --concurrency) concurrency=$2; shift ;;
+    --json) json_out=$2; shift ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    -*) echo "test-scale: unknown option '$1'" >&2; exit 2 ;;
+    *) build=$1 ;;
+  esac
+  shift
+done
+server_bin=$build/server/r3pm-server
+client_bin=$build/client/r3pm-client
+for b in "$server_bin" "$client_bin"; do
+  [[ -x $b ]] || { echo "test-scale: $b not found: build it (ninja -C $build r3pm-server r3pm-client)" >&2; exit 2; }
+done
+scan=models/samples/angle_bracket_scan.ply
+work=$(mktemp -d /tmp/r3pm-scale.XXXXXX)
+results=$work/results.jsonl
+declare -a pids=() gports=() mports=()
+
+t0=$(date +%s%N)
+log() { printf '[%6.1fs] %s\n' "$(($(date +%s%N) - t0))e-9" "$*"; }
+die() { echo "test-scale: FAIL: $*" >&2; exit 1; }
+stop_servers() {
+  local pid
+  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+  pids=() gports=() mports=()
+}
+trap 'stop_servers; rm -rf "$work"' EXIT
+free_port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+cpu_s() {  # CPU seconds (user + system) a process has used so far
+  awk -v hz="$(getconf CLK_TCK)" '{sub(/^.*\) /, ""); print ($12 + $13) / hz}' "/proc/$1/stat"
+}
+metric_sum() {  # METRICS_PORT AWK_FILTER: sum of matching r3pm_requests_total / gauge samples
+  curl -sf --max-time 2 "http://127.0.0.1:$1/metrics" | awk "$2 {s += \$NF} END {print s + 0}"
+}
+completed_total() {
+  local n=0 i v
+  for i in "${!mports[@]}"; do
+    v=$(metric_sum "${mports[$i]}" '/^r3pm_requests_total\{/' 2>/dev/null || echo 0)
+    n=$((n + ${v%.*}))
+  done
+  echo "$n"
+}
+
+start_servers() {  # COUNT: start and wait until every one is SERVING
+  local count=$1 i
+  for ((i = 0; i < count; i++)); do
+    local g m
+    g=$(free_port)
+    m=$(free_port)
+    # --max-inflight well above C: the test measures capacity, not admission control.
+    "$server_bin" --address "127.0.0.1:$g" --metrics-address "127.0.0.1:$m" --workers 1 \
+      --max-inflight 64 --shutdown-grace 20 --log-format json >"$work/server-$run-$i.log" 2>&1 &
+    pids+=($!)
+    gports+=("$g")
+    mports+=("$m")
+  done
+  for ((i = 0; i < count; i++)); do
+    "$client_bin" --server "127.0.0.1:${gports[$i]}" health --wait 60 >/dev/null \
+      || die "server $i did not become SERVING (log: $(tail -3 "$work/server-$run-$i.log"))"
+  done
+}
+target() {
+  local t="" g
+  for g in "${gports[@]}"; do t+="${t:+,}127.0.0.1:$g"; done
+  echo "ipv4:$t"
+}
+run_load() {  # OUT RETRIES REQUESTS: closed-loop load over every running server
+  # Exit 1 only means some calls failed (they are counted in the JSON); no JSON
+  # at all is a failure of the client itself.
+  /usr/bin/time -f "%U %S" -o "$1.time" "$client_bin" --server "$(target)" --lb round_robin --retries "$2" \
+    load --cad angle_bracket "$scan" --requests "$3" --concurrency "$concurrency" --timeout 60 --json >"$1" || true
+  /usr/bin/python3 -c 'import json, sys; json.load(open(sys.argv[1]))' "$1" 2>/dev/null \
+    || die "r3pm-client load gave no report ($1)"
+}
+record() {  # NAME LOAD_JSON [key=value...]: one result line
+  local name=$1 file=$2
+  shift 2
+  /usr/bin/python3 - "$name" "$file" "$@" >>"$results" <<'EOF'
+import json, sys
+name, path, *extra = sys.argv[1:]
+d = json.load(open(path))
+r = {"run": name, "sent": d["requests"], "succeeded": d["succeeded"], "failed": d["failed"],
+     "errors": d["errors"], "throughput_rps": round(d["throughput_rps"], 3),
+     "p50_ms": d["latency_ms"]["p50"], "p99_ms": d["latency_ms"]["p99"], "duration_s": round(d["duration_s"], 2)}
+for kv in extra:
+    k, v = kv.split("=", 1)
+    try:
+        v = json.loads(v)
+    except ValueError:
+        pass
+    r[k] = v
+print(json.dumps(r))
+EOF
+}
+
+cores=$(nproc)
+loadavg=$(cut -d' ' -f1-3 /proc/loadavg)
+log "build $build, $cores cores, load average $loadavg, N=$requests requests, C=$concurrency"
+
+# ---- 1. throughput, 1 vs 3 replicas ----
+for n in 1 3; do
+  run=scale$n
+  start_servers "$n"
+  run_load "$work/warm$n.json" 0 $((2 * n))  # first requests per process build caches
+  declare -a before=()
+  for pid in "${pids[@]}"; do before+=("$(cpu_s "$pid")"); done
+  run_load "$work/load$n.json" 0 "$requests"
+  cpu=0
+  for i in "${!pids[@]}"; do cpu=$(awk -v a="$cpu" -v b="$(cpu_s "${pids[$i]}")" -v c="${before[$i]}" 'BEGIN {print a + b - c}'); done
+  read -r cu cs < <(tail -1 "$work/load$n.json.time")
+  record "throughput, $n replica$([[ $n == 1 ]] || echo s)" "$work/load$n.json" replicas="$n" \
+    server_cpu_s="$cpu" client_cpu_s="$(awk -v a="$cu" -v b="$cs" 'BEGIN {print a + b}')"
+  log "$(tail -1 "$results")"
+  stop_servers
+done
+
+# ---- 2./3. faults on 3 replicas ----
+fault_run() {  # NAME RETRIES SIGNAL
+  local name=$1 retries=$2 signal=$3
+  run=$(echo "$name" | tr -c 'a-z0-9' '-')
+  start_servers 3
+  run_load "$work/$run.json" "$retries" "$requests" &
+  local load_pid=$! i
+  # Act once a third of the requests have finished, so that work is in flight everywhere.
+  for ((i = 0; i < 600; i++)); do
+    (($(completed_total) >= requests / 3)) && break
+    kill -0 "$load_pid" 2>/dev/null || break
+    sleep 0.1
+  done
+  local victim=1
+  local inflight others_before t_sig
+  # ... and the victim has a request of its own in progress (up to 5 s more).
+  for ((i = 0; i < 50; i++)); do
+    inflight=$(metric_sum "${mports[$victim]}" '/^r3pm_inflight_requests/')
+    ((${inflight%.*} >= 1)) && break
+    sleep 0.1
+  done
+  others_before=$(($(metric_sum "${mports[0]}" '/^r3pm_requests_total\{/') + $(metric_sum "${mports[2]}" '/^r3pm_requests_total\{/')))
+  t_sig=$(date +%s.%N)
+  kill "-$signal" "${pids[$victim]}"
+  local code=0
+  { wait "${pids[$victim]}"; } 2>/dev/null || code=$?  # quiet: bash reports "Killed" otherwise
+  local exit_s
+  exit_s=$(awk -v a="$t_sig" -v b="$(date +%s.%N)" 'BEGIN {printf "%.2f", b - a}')
+  wait "$load_pid" || die "$name: the load client failed"  # run_load itself checks the report
+  local others_after
+  others_after=$(($(metric_sum "${mports[0]}" '/^r3pm_requests_total\{/') + $(metric_sum "${mports[2]}" '/^r3pm_requests_total\{/')))
+  # The victim's own request log: what finished after the signal, and how.
+  local after
+  after=$(/usr/bin/python3 - "$work/server-$run-$victim.log" <<'EOF'
+import json, sys, collections
+sig_ts, done = None, collections.Counter()
+for line in open(sys.argv[1]):
+    try:
+        d = json.loads(line)
+    except ValueError:
+        continue
+    if d.get("msg") == "received SIGTERM":
+        sig_ts = d["ts"]
+    elif sig_ts is not None and d.get("logger") == "request":
+        done[d["status"]] += 1
+print(json.dumps(dict(done)))
+EOF
+)
+  record "$name" "$work/$run.json" replicas=3 retries="$retries" signal="\"$signal\"" \
+    victim_inflight_at_signal="${inflight%.*}" victim_exit_code="$code" victim_exit_s="$exit_s" \
+    victim_finished_after_signal="$after" others_served_after_signal=$((others_after - others_before))
+  log "$(tail -1 "$results")"
+  unset 'pids[1]'
+  stop_servers
+}
+fault_run "kill -9 one of 3, retries 3" 3 KILL
+fault_run "kill -9 one of 3, no retries" 0 KILL
+fault_run "SIGTERM one of 3, retries 3" 3 TERM
+fault_run "SIGTERM one of 3, no retries" 0 TERM
+
+# ---- summary ----
+/usr/bin/python3 - "$results" "$cores" "$loadavg" "$requests" "$concurrency" "${json_out:-}" <<'EOF'
+import json, sys
+path, cores, loadavg, n, c, out = sys.argv[1:]
+rows = [json.loads(l) for l in open(path)]
+cores = int(cores)
+one, three = rows[0], rows[1]
+speedup = three["throughput_rps"] / one["throughput_rps"] if one["throughput_rps"] else 0
+ideal = min(3, cores)
+print()
+print(f"R3PM scale test: {n} requests per run, concurrency {c}, {cores} cores, load average at start {loadavg}")
+print(f"{'run':32} {'sent':>5} {'ok':>5} {'fail':>5} {'req/s':>7} {'p50 ms':>8} {'p99 ms':>8}  notes")
+for r in rows:
+    notes = []
+    if "server_cpu_s" in r and r["succeeded"]:
+        notes.append(f"server CPU {r['server_cpu_s'] / r['succeeded'] * 1000:.0f} ms/request")
+    if r["errors"]:
+        notes.append("errors " + ",".join(f"{k}:{v}" for k, v in r["errors"].items()))
+    if "signal" in r:
+        notes.append(f"victim: {r['victim_inflight_at_signal']} in flight, exit {r['victim_exit_code']} "
+                     f"after {r['victim_exit_s']} s")
+        if r["signal"] == "TERM":
+            notes.append(f"finished after SIGTERM {r['victim_finished_after_signal'] or '{}'}")
+        notes.append(f"others served {r['others_served_after_signal']} after")
+    print(f"{r['run']:32} {r['sent']:5} {r['succeeded']:5} {r['failed']:5} {r['throughput_rps']:7.2f} "
+          f"{r['p50_ms']:8.0f} {r['p99_ms']:8.0f}  {'; '.join(notes)}")
+print()
+print(f"speedup 3 vs 1 replicas: {speedup:.2f}x; ideal on {cores} cores: {ideal}x "
+      f"(3 single-worker servers cannot use more cores than exist); scaling efficiency {speedup / ideal:.0%}; "
+      f"per replica {speedup / 3:.0%}")
+summary = {"cores": cores, "loadavg_at_start": loadavg, "requests": int(n), "concurrency": int(c),
+           "speedup_3_vs_1": round(speedup, 3), "ideal_speedup_here": ideal,
+           "scaling_efficiency": round(speedup / ideal, 3), "runs": rows}
+if out:
+    json.dump(summary, open(out, "w"), indent=2)
+    print(f"JSON: {out}")
+bad = [r["run"] for r in rows if (r.get("retries") == 3 or "signal" not in r) and r["failed"]]
+bad += [r["run"] + " (drained replica exit code)" for r in rows if r.get("signal") == "TERM" and r["victim_exit_code"] != 0]
+if bad:
+    print("FAIL: " + "; ".join(bad))
+    sys.exit(1)
+print("PASS: no request lost with retries; the drained replica exited 0")
+EOF
