@@ -128,6 +128,10 @@ int main(int argc, char** argv) {
   app.add_option("--fpfh-iterations", fpfh_iterations, "RANSAC hypotheses of fpfh+gicp")
       ->check(CLI::Range(1, 10'000'000))
       ->capture_default_str();
+  double fine_retry = RegistrationOptions{}.fine_retry_below_fitness;
+  app.add_option("--fine-retry-below", fine_retry, "r3pm+gicp: retry GICP below this fitness (0: never)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   app.add_option("--json", json_path, "Write the JSON report here");
   app.add_option("--markdown", md_path, "Write the Markdown table here");
   app.add_option("--dump", dump_dir, "Write the first pair (source, target, r3pm+gicp result) as PLY here");
@@ -151,6 +155,7 @@ int main(int argc, char** argv) {
     settings.r3pm.points = points;
     settings.r3pm.iterations = iterations;
     settings.fpfh.max_iterations = fpfh_iterations;
+    settings.r3pm.fine_retry_below_fitness = fine_retry;
     ValidateOptions(settings.r3pm);
 
     std::vector<uint64_t> seed_list;

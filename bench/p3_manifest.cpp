@@ -11,6 +11,7 @@
 #include "r3pm/geometry/preprocess.h"
 #include "r3pm/geometry/sampling.h"
 #include "r3pm/io/cloud_io.h"
+#include "r3pm/io/transform_io.h"
 #include "r3pm/metrics/metrics.h"
 
 namespace r3pm::bench {
@@ -122,9 +123,15 @@ Manifest ReadManifest(const fs::path& path) {
       const json& p = e["poses"][k];
       const std::string pw = where + ".poses[" + std::to_string(k) + "]";
       if (p.is_object() && p.contains("matrix")) entry.poses.push_back(PoseFromMatrix(p["matrix"], path, pw));
-      else if (p.is_object() && p.contains("bun_conf"))
+      else if (p.is_object() && p.contains("file")) {
+        try {
+          entry.poses.push_back(ReadTransform(m.root / Text(p, "file", path, pw)));
+        } catch (const Error& err) {
+          Bad(path, pw, err.what());
+        }
+      } else if (p.is_object() && p.contains("bun_conf"))
         entry.poses.push_back(PoseFromConf(m.root / Text(p, "bun_conf", path, pw), entry.scan, path, pw));
-      else Bad(path, pw, "must be {\"matrix\": [16 numbers]} or {\"bun_conf\": FILE}");
+      else Bad(path, pw, "must be {\"matrix\": [16 numbers]}, {\"file\": 4x4 text file} or {\"bun_conf\": FILE}");
     }
     if (e.contains("symmetry_axis") && !e["symmetry_axis"].is_null()) {
       const json& a = e["symmetry_axis"];

@@ -30,7 +30,9 @@ struct Manifest {
 };
 
 // Reads and checks a manifest; relative paths resolve against `root`, which itself
-// resolves against the manifest's directory. Poses given as {"bun_conf": FILE} are
+// resolves against the manifest's directory. A pose is {"matrix": [16 numbers,
+// row-major]}, {"file": a 4x4 text file as `r3pm register --initial-guess` reads},
+// or {"bun_conf": FILE}. Poses given as {"bun_conf": FILE} are
 // read from a Stanford-style .conf ("bmesh <scan> tx ty tz qx qy qz qw"), whose
 // convention is p_cad = R(q)^T p_scan + t (the conjugate quaternion; see
 // StanfordConfPose). Throws r3pm::Error naming the manifest, the entry and the field.

@@ -26,6 +26,7 @@ struct RegisterArgs {
   int iterations = 5, threads = 1;
   long points = 512, fine_points = 1024;
   double tolerance = 0;
+  double fine_retry_below = RegistrationOptions{}.fine_retry_below_fitness;
   uint64_t seed = 0;
   bool json = false;
 };
@@ -98,6 +99,7 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
   options.points = args.points;
   options.fine_points = args.fine_points;
   options.seed = args.seed;
+  options.fine_retry_below_fitness = args.fine_retry_below;
   options.threads = args.threads;
   if (args.tolerance > 0) options.tolerance = args.tolerance;
   else if (args.tolerance < 0) throw Error(ErrorCode::kInvalidArgument, "--tolerance must be positive");
@@ -154,6 +156,9 @@ Command AddRegisterCommand(CLI::App& app) {
   sub->add_option("--fine-points", args->fine_points, "Scan points entering GICP/ICP")->capture_default_str();
   sub->add_option("--tolerance", args->tolerance,
                   "Inlier distance tau in scan units (default: 1% of the CAD bounding-box diagonal)");
+  sub->add_option("--fine-retry-below", args->fine_retry_below,
+                  "Retry GICP from shifted starts when its fitness is below this (0: never)")
+      ->capture_default_str();
   sub->add_option("--seed", args->seed, "Subsampling seed")->capture_default_str();
   sub->add_option("--threads", args->threads, "Threads for this registration")->capture_default_str();
   sub->add_option("--scan-unit", args->scan_unit, "Unit of the scan: mm | cm | m | inch (default: the CAD's)");

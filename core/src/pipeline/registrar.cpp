@@ -2,6 +2,7 @@
 
 #include <Eigen/SVD>
 
+#include "fine_retry.h"
 #include "r3pm/common/error.h"
 #include "r3pm/common/rigid.h"
 #include "r3pm/common/stopwatch.h"
@@ -123,8 +124,12 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
   // 4. Fine: GICP (or ICP) from the coarse estimate.
   enter(Stage::kFine);
   watch.Restart();
+  const double tau_scan = options.tolerance ? *options.tolerance : 0.01 * cad.bounding_box_diagonal / s;
   if (options.fine.method != FineMethod::kNone) {
-    result.fine = RefineAlignment(fine_source.points, *cad.fine_target, estimate, options.fine);
+    const FineStageResult fine = RefineWithRetry(fine_source.points, cad, estimate, options.fine, tau_scan * s,
+                                                 options.fine_retry_below_fitness);
+    result.fine = fine.fine;
+    result.fine_attempts = fine.attempts;
     estimate = result.fine.transform;
   } else {
     result.fine.transform = estimate;
@@ -139,7 +144,6 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
   // 6. Evaluate in CAD units against the dense CAD cloud; report in scan units.
   enter(Stage::kEvaluate);
   watch.Restart();
-  const double tau_scan = options.tolerance ? *options.tolerance : 0.01 * cad.bounding_box_diagonal / s;
   Points aligned = TransformPoints(result.transform, evaluation_source.points);
   aligned *= static_cast<float>(s);
   AlignmentQuality q = EvaluateAlignment(aligned, cad.evaluation_points, cad.evaluation_tree, tau_scan * s,

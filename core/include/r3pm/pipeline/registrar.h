@@ -32,6 +32,12 @@ struct RegistrationOptions {
   Eigen::Index fine_points = 1024;     // source points for GICP
   Eigen::Index evaluation_points = 8192;  // scan points scored by the quality figures
   FineSettings fine;                   // method gicp|icp|none and its settings (normalized units)
+  // Refined fitness (on the GICP subset, at tau) below which the fine stage is
+  // retried from the estimate shifted by +-max_correspondence_distance along each
+  // principal axis of the CAD model, keeping the best-fitting result. Thin walls
+  // need it: a one-sided scan of a plate fits either face, and a coarse estimate
+  // about one wall thickness off converges onto the wrong one. 0 disables.
+  double fine_retry_below_fitness = 0.8;
   std::optional<double> tolerance;     // tau in scan units; default 1 % of the CAD bbox diagonal
   uint64_t seed = 0;                   // subsampling seed: same seed + input -> same result
   // Factor converting scan coordinates into CAD units (1 = same unit).
@@ -66,6 +72,7 @@ struct RegistrationResult {
   StageTimes times;
   CoarseResult coarse;                 // diagnostics, normalized units
   FineResult fine;                     // diagnostics, normalized units
+  int fine_attempts = 0;               // GICP runs: 1, or 7 when the fitness retry ran
 };
 
 // The fewest valid scan points a request may have.

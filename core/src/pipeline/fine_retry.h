@@ -1,0 +1,21 @@
+#pragma once
+// The fine stage with its fitness retry (RegistrationOptions::fine_retry_below_fitness).
+
+#include "r3pm/pipeline/cad_library.h"
+#include "r3pm/refine/fine_registration.h"
+
+namespace r3pm {
+
+struct FineStageResult {
+  FineResult fine;   // the kept run
+  int attempts = 1;
+  double fitness = 0;  // of the kept run, on `source`
+};
+
+// Refines `estimate` (normalized source -> normalized CAD) and, when the result's
+// fitness at `tau_cad` (CAD units) is below `retry_below`, reruns from six shifted
+// starts and keeps the run with the highest fitness (ties: the first).
+FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate,
+                                const FineSettings& settings, double tau_cad, double retry_below);
+
+}  // namespace r3pm

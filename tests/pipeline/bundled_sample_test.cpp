@@ -1,0 +1,79 @@
+// The demo's promise: the shipped model and pipeline register the bundled sample
+// scan onto its CAD part, and the fine stage's fitness retry is what gets a
+// one-sided scan of the bracket's 6 mm plates onto the right faces.
+
+#include <gtest/gtest.h>
+
+#include "r3pm/common/error.h"
+#include "r3pm/io/cloud_io.h"
+#include "r3pm/io/transform_io.h"
+#include "r3pm/metrics/metrics.h"
+#include "r3pm/pipeline/model_loading.h"
+#include "r3pm/pipeline/registrar.h"
+
+namespace r3pm {
+namespace {
+
+class BundledSampleTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    net_ = LoadModelOrDefault(R3PM_DEFAULT_MODEL, false).net;
+    cad_ = CadLibrary::BuildModel("angle_bracket",
+                                  ReadMesh(std::string(R3PM_DEFAULT_CAD_DIR) + "/angle_bracket.ply"), net_.get(), {});
+  }
+  static std::shared_ptr<const R3pmNet> net_;
+  static std::shared_ptr<const CadModel> cad_;
+  const std::string samples_ = std::string(R3PM_SOURCE_DIR) + "/models/samples/";
+};
+std::shared_ptr<const R3pmNet> BundledSampleTest::net_;
+std::shared_ptr<const CadModel> BundledSampleTest::cad_;
+
+TEST_F(BundledSampleTest, ShippedModelRegistersTheSampleScan) {
+  const PointCloud scan = ReadPointCloud(samples_ + "angle_bracket_scan.ply");
+  const Eigen::Matrix4d truth = ReadTransform(samples_ + "angle_bracket_scan.pose.txt");
+  const Registrar registrar(net_);
+  for (uint64_t seed : {0, 1, 2}) {
+    RegistrationOptions options;
+    options.seed = seed;
+    const RegistrationResult r = registrar.Register(scan, *cad_, options);
+    EXPECT_LT(RotationErrorDeg(truth.topLeftCorner<3, 3>(), r.transform.topLeftCorner<3, 3>()), 1.0) << seed;
+    EXPECT_LT(TranslationError(truth.topRightCorner<3, 1>(), r.transform.topRightCorner<3, 1>()), 0.5) << seed;  // mm
+    EXPECT_GT(r.quality.fitness, 0.95) << seed;
+  }
+}
+
+TEST_F(BundledSampleTest, FitnessRetryLeavesTheWrongFaceOfAPlate) {
+  // Start GICP from the truth moved by one plate thickness along the foot's normal
+  // (CAD z): the scan of the outer faces then sits on the inner ones.
+  const PointCloud scan = ReadPointCloud(samples_ + "angle_bracket_scan.ply");
+  Eigen::Matrix4d start = ReadTransform(samples_ + "angle_bracket_scan.pose.txt");
+  start(2, 3) -= 6.0;
+  const Registrar registrar(net_);
+  RegistrationOptions options;
+  options.coarse = CoarseMethod::kNone;
+  options.initial_guess = start;
+  options.fine_retry_below_fitness = 0;
+  const RegistrationResult stuck = registrar.Register(scan, *cad_, options);
+  options.fine_retry_below_fitness = 0.8;
+  const RegistrationResult retried = registrar.Register(scan, *cad_, options);
+  const Eigen::Matrix4d truth = ReadTransform(samples_ + "angle_bracket_scan.pose.txt");
+  EXPECT_EQ(stuck.fine_attempts, 1);
+  EXPECT_LT(stuck.quality.fitness, 0.8) << "the start must be a wrong-face minimum for this test to mean anything";
+  EXPECT_EQ(retried.fine_attempts, 7);
+  EXPECT_GT(retried.quality.fitness, 0.95);
+  EXPECT_LT(TranslationError(truth.topRightCorner<3, 1>(), retried.transform.topRightCorner<3, 1>()), 0.5);
+  // A good first result is kept without retrying.
+  options.initial_guess = truth;
+  EXPECT_EQ(registrar.Register(scan, *cad_, options).fine_attempts, 1);
+}
+
+TEST_F(BundledSampleTest, RetryThresholdOutsideZeroOneIsRejected) {
+  RegistrationOptions o;
+  o.fine_retry_below_fitness = 1.5;
+  EXPECT_THROW(ValidateOptions(o), Error);
+  o.fine_retry_below_fitness = -0.1;
+  EXPECT_THROW(ValidateOptions(o), Error);
+}
+
+}  // namespace
+}  // namespace r3pm
