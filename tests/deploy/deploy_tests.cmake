@@ -6,3 +6,10 @@ foreach(_case dashboard prometheus manifests schema)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_LIST_DIR}/deploy_test.py ${R3PM_SOURCE_DIR} ${_case})
   set_tests_properties(deploy.${_case} PROPERTIES TIMEOUT 120 LABELS "deploy;quick" SKIP_RETURN_CODE 77)
 endforeach()
+# The dashboard's PromQL against a real Prometheus scraping two servers; skipped
+# (77) unless a `prometheus` binary is on PATH (Debian package prometheus).
+if(TARGET r3pm-server AND TARGET r3pm-client)
+  add_test(NAME deploy.dashboard_queries
+           COMMAND ${R3PM_SOURCE_DIR}/deploy/compose/test-dashboard-queries.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(deploy.dashboard_queries PROPERTIES TIMEOUT 300 LABELS "deploy" SKIP_RETURN_CODE 77)
+endif()
