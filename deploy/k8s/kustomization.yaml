@@ -8,3 +8,4 @@ resources:
   - hpa.yaml
   - pdb.yaml
   - servicemonitor.yaml
+  - networkpolicy.yaml

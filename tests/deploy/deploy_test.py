@@ -280,6 +280,13 @@ def case_manifests(src):
     for ep in sm["endpoints"]:
         check(ep["port"] in port_names, f"ServiceMonitor port {ep['port']} not on Service {scraped[0]['metadata']['name']}")
 
+    netpol = [o for (k, _), o in objects.items() if k == "NetworkPolicy"]
+    for np in netpol:
+        check(np["spec"]["podSelector"]["matchLabels"].items() <= pod_labels.items(), "NetworkPolicy selects no pod")
+        allowed_ports = {p["port"] for rule in np["spec"]["ingress"] for p in rule.get("ports", [])}
+        check(allowed_ports == set(ports.values()),
+              f"NetworkPolicy opens {sorted(allowed_ports)}, the container listens on {sorted(ports.values())}")
+
     compose = load_compose(src)
     for name, svc in compose_replicas(compose).items():
         unknown = set(svc.get("environment", {})) - env_names
