@@ -55,7 +55,10 @@ nlohmann::json ResultJson(const RegisterArgs& args, const RegistrationResult& r,
   j["non_finite_dropped"] = r.non_finite_dropped;
   j["points_used"] = r.points_used;
   j["coarse"] = {{"method", args.coarse}, {"iterations", r.coarse.iterations.size()}};
-  j["refine"] = {{"method", args.refine}, {"converged", r.fine.converged}, {"iterations", r.fine.iterations}};
+  j["refine"] = {{"method", args.refine},
+                {"converged", r.fine.converged},
+                {"iterations", r.fine.iterations},
+                {"attempts", r.fine_attempts}};
   j["times_ms"] = {{"load", load_ms},
                    {"preprocess", r.times.preprocess_ms},
                    {"coarse", r.times.coarse_ms},

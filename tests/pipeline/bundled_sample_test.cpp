@@ -59,7 +59,7 @@ TEST_F(BundledSampleTest, FitnessRetryLeavesTheWrongFaceOfAPlate) {
   const Eigen::Matrix4d truth = ReadTransform(samples_ + "angle_bracket_scan.pose.txt");
   EXPECT_EQ(stuck.fine_attempts, 1);
   EXPECT_LT(stuck.quality.fitness, 0.8) << "the start must be a wrong-face minimum for this test to mean anything";
-  EXPECT_EQ(retried.fine_attempts, 7);
+  EXPECT_GE(retried.fine_attempts, 7);  // six probes, then the best one refined
   EXPECT_GT(retried.quality.fitness, 0.95);
   EXPECT_LT(TranslationError(truth.topRightCorner<3, 1>(), retried.transform.topRightCorner<3, 1>()), 0.5);
   // A good first result is kept without retrying.

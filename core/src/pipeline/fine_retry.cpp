@@ -1,6 +1,8 @@
 #include "fine_retry.h"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <optional>
 
 #include "r3pm/common/rigid.h"
 
@@ -38,19 +40,35 @@ FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const
   if (retry_below <= 0) return best;
   best.fitness = Fitness(source, cad, best.fine.transform, tau_cad);
   if (best.fitness >= retry_below) return best;
+  // Short probes from the six shifted starts; only the best probe is refined fully,
+  // so a retry costs about three GICP runs, not seven.
   const Eigen::Matrix3f axes = PrincipalAxes(cad.fine_points);
   const float step = static_cast<float>(settings.max_correspondence_distance);
+  FineSettings probe = settings;
+  probe.max_iterations = std::max(5, settings.max_iterations / 3);
+  std::optional<FineResult> best_probe;
+  double best_probe_fitness = best.fitness;
   for (int axis = 0; axis < 3; ++axis) {
     for (const float sign : {1.0f, -1.0f}) {
       Eigen::Matrix4f start = estimate;
       start.topRightCorner<3, 1>() += sign * step * axes.col(axis);
-      FineResult run = RefineAlignment(source, *cad.fine_target, start, settings);
+      FineResult run = RefineAlignment(source, *cad.fine_target, start, probe);
       const double fitness = Fitness(source, cad, run.transform, tau_cad);
       ++best.attempts;
-      if (fitness > best.fitness) {
-        best.fitness = fitness;
-        best.fine = run;
+      if (fitness > best_probe_fitness) {
+        best_probe_fitness = fitness;
+        best_probe = run;
       }
+    }
+  }
+  if (best_probe) {
+    FineResult run = RefineAlignment(source, *cad.fine_target, best_probe->transform, settings);
+    ++best.attempts;
+    const double fitness = Fitness(source, cad, run.transform, tau_cad);
+    if (fitness > best.fitness) {
+      best.fitness = fitness;
+      run.iterations += best_probe->iterations;
+      best.fine = run;
     }
   }
   return best;

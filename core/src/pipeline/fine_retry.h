@@ -13,8 +13,9 @@ struct FineStageResult {
 };
 
 // Refines `estimate` (normalized source -> normalized CAD) and, when the result's
-// fitness at `tau_cad` (CAD units) is below `retry_below`, reruns from six shifted
-// starts and keeps the run with the highest fitness (ties: the first).
+// fitness at `tau_cad` (CAD units) is below `retry_below`, probes six shifted starts
+// with a third of the iterations, refines the best probe fully and keeps whichever
+// result fits best (ties: the first).
 FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate,
                                 const FineSettings& settings, double tau_cad, double retry_below);
 

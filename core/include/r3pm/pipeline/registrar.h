@@ -72,7 +72,7 @@ struct RegistrationResult {
   StageTimes times;
   CoarseResult coarse;                 // diagnostics, normalized units
   FineResult fine;                     // diagnostics, normalized units
-  int fine_attempts = 0;               // GICP runs: 1, or 7 when the fitness retry ran
+  int fine_attempts = 0;               // GICP runs: 1, or 7-8 when the fitness retry ran
 };
 
 // The fewest valid scan points a request may have.
