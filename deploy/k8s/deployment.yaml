@@ -62,12 +62,14 @@ spec:
             - name: metrics
               containerPort: 9464
               protocol: TCP
-          # Measured: about 0.2 GiB resident after loading, peaks while
-          # registering; 2 workers use up to 2 cores.
+          # Measured (deploy/test-container.sh): about 80 MB resident after a
+          # load on the bundled library; the limit leaves room for large scans
+          # (up to R3PM_MAX_SCAN_POINTS) and big CAD libraries. 2 workers use up
+          # to 2 cores.
           resources:
             requests:
               cpu: "1"
-              memory: 512Mi
+              memory: 256Mi
             limits:
               cpu: "2"
               memory: 1Gi
