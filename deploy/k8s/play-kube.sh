@@ -4,7 +4,7 @@
 #   deploy/k8s/play-kube.sh [--image localhost/r3pm:test]
 # Host networking only on these machines, so the copy that is played has no
 # `ports:` entries and its ConfigMap moves gRPC and metrics to free loopback
-# ports. Checks: the pod starts from the local image, runs as the non-root
+# ports, and it plays one replica. Checks: the pod starts from the local image, runs as the non-root
 # user with a read-only root filesystem and the memory limit, answers health
 # and a registration, drains and exits 0 on stop; `podman kube down` removes it.
 set -euo pipefail
@@ -38,6 +38,9 @@ import sys, yaml
 src, out, image, gport, mport = sys.argv[1:]
 dep = yaml.safe_load(open(f"{src}/deployment.yaml"))
 cm = yaml.safe_load(open(f"{src}/configmap.yaml"))
+# podman plays every replica, and on the host network they would all bind the
+# same port: one is enough to check the pod spec.
+dep["spec"]["replicas"] = 1
 c = dep["spec"]["template"]["spec"]["containers"][0]
 c["image"] = image
 c.pop("ports", None)  # host networking has no port mappings
@@ -78,7 +81,9 @@ mem=$(P inspect --format '{{.HostConfig.Memory}}' "$ctr")
 cpus=$(P inspect --format '{{.HostConfig.NanoCpus}} {{.HostConfig.CpuQuota}}/{{.HostConfig.CpuPeriod}}' "$ctr")
 health=$(P inspect --format '{{json .Config.Healthcheck}}' "$ctr")
 echo "play-kube: uid $uid, read-only root $ro, memory limit $mem bytes, cpu $cpus"
-echo "play-kube: healthcheck podman made from the probes: $health"
+# podman turns exec/http/tcp liveness probes into health checks; gRPC probes it
+# ignores (podman 4.3), so "null" is expected here: health is checked above.
+echo "play-kube: health check podman made from the probes: $health"
 [[ $uid == 10001 ]] || die "runs as uid $uid, expected 10001"
 [[ $ro == true ]] || die "root filesystem is not read-only"
 [[ $mem == $((1024 * 1024 * 1024)) ]] || die "memory limit $mem, expected 1Gi"
