@@ -72,6 +72,9 @@ if ((build)); then
     context=$work/context
     mkdir -p "$context"
     git archive HEAD | tar -x -C "$context"
+    # One fixed mtime: podman's COPY cache key includes file times, and git
+    # archive stamps every file with the commit time (a full rebuild per commit).
+    find "$context" -exec touch -h -d @946684800 {} +
     revision=$(git rev-parse --short HEAD)
   fi
   log "building $image from $revision (log: $work/build.log)"
@@ -80,6 +83,8 @@ if ((build)); then
   nice -n 10 "$root/deploy/podman-local.sh" build --network=host --format docker -t "$image" \
     --label "org.opencontainers.image.revision=$revision" "$context" \
     >"$work/build.log" 2>&1 || { tail -30 "$work/build.log" >&2; die "image build failed"; }
+  # podman build can exit 0 when interrupted; only a tagged image counts.
+  grep -q "^Successfully tagged $image" "$work/build.log" || { tail -30 "$work/build.log" >&2; die "image build did not finish"; }
   times[build]=$(seconds_since "$start")
   log "built in ${times[build]} s ($(grep -c -- '--> Using cache' "$work/build.log" || true) cached steps)"
 fi
