@@ -23,16 +23,16 @@ run() {  # name, then r3pm-bench arguments
 }
 
 if [[ -d $modelnet ]]; then
-  run p1 --protocol p1 --data "$modelnet" --classes "$held_out" --seeds 7 --dump "$out/pair-p1"
-  run p1-partial --protocol p1-partial --data "$modelnet" --classes "$held_out" --seeds 7 --dump "$out/pair-p1-partial"
+  run p1 --protocol p1 --data "$modelnet" --classes "$held_out" --seeds 7
+  run p1-partial --protocol p1-partial --data "$modelnet" --classes "$held_out" --seeds 7
 else
   echo "run-all: $modelnet not present: P1 and P1-partial skipped" >&2
 fi
 for rot in 45 90 180; do
-  run "p2-$rot" --protocol p2 --data generated:2000000:25 --rotation "$rot" --dump "$out/pair-p2-$rot"
+  run "p2-$rot" --protocol p2 --data generated:2000000:25 --rotation "$rot" --dump "$out/pair-p2-$rot"  # own data: pictures may be published
 done
 if [[ -d ../shared/data/stanford_bunny ]]; then
-  run p3-bunny --protocol p3 --data bench/manifests/stanford_bunny.json --seeds 7 --dump "$out/pair-p3"
+  run p3-bunny --protocol p3 --data bench/manifests/stanford_bunny.json --seeds 7
 else
   echo "run-all: ../shared/data/stanford_bunny not present: P3 skipped" >&2
 fi
@@ -44,6 +44,5 @@ plots=bench/plots.py
 /usr/bin/python3 $plots success "$out/success-vs-rotation-p2.png" "$out"/p2-45.json "$out"/p2-90.json "$out"/p2-180.json
 [[ -f $out/p1-partial.json ]] && /usr/bin/python3 $plots success "$out/success-vs-rotation-p1-partial.png" "$out/p1-partial.json"
 /usr/bin/python3 $plots timing "$out/time-vs-points.png" "$out"/p2-45-n256.json "$out"/p2-45.json "$out"/p2-45-n1024.json
-[[ -d $out/pair-p3 ]] && /usr/bin/python3 $plots pair "$out/registration-p3.png" "$out/pair-p3"
 /usr/bin/python3 $plots pair "$out/registration-p2.png" "$out/pair-p2-45"
 echo "run-all: done in $(( $(date +%s) - start )) s; reports in $out" >&2
