@@ -36,7 +36,9 @@ while (($#)); do
   shift
 done
 
-P() { "$root/deploy/podman-local.sh" "$@"; }
+# Without systemd podman cannot add health-check timers and says so on every
+# run/stop; the check is run explicitly here, so that message is dropped.
+P() { "$root/deploy/podman-local.sh" "$@" 2> >(grep -v 'unable to get systemd connection' >&2); }
 work=$(mktemp -d /tmp/r3pm-container-test.XXXXXX)
 containers=()
 log() { printf '[%6.1fs] %s\n' "$(($(date +%s%N) - t0))e-9" "$*"; }

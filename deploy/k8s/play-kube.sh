@@ -19,7 +19,8 @@ while (($#)); do
   esac
   shift
 done
-P() { "$root/deploy/podman-local.sh" "$@"; }
+# Without systemd podman cannot add health-check timers and says so; dropped.
+P() { "$root/deploy/podman-local.sh" "$@" 2> >(grep -v 'unable to get systemd connection' >&2); }
 die() { echo "play-kube: FAIL: $*" >&2; exit 1; }
 P image exists "$image" || die "no image $image: run deploy/test-container.sh first"
 work=$(mktemp -d /tmp/r3pm-play-kube.XXXXXX)
