@@ -5,6 +5,7 @@
 // RTE < 0.05) and Chamfer mean the same on synthetic and on real data.
 
 #include <Eigen/Core>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -27,6 +28,10 @@ struct BenchPair {
   int seed_index = 0;  // which of --seeds this pair belongs to
   Points source;       // the scan, in its own frame
   Points target;       // the CAD / target surface
+  // The CAD mesh in target coordinates, when the shape has one: r3pm builds its
+  // CAD model from it as the service does from a CAD file (a dense evaluation
+  // sample, so its fitness means what it means in production).
+  std::shared_ptr<const TriangleMesh> cad_mesh;
   // Source -> target; several when the part has equally valid poses (symmetry).
   std::vector<Eigen::Matrix4d> ground_truth;
   double initial_rotation_deg = 0;  // angle of the (closest) ground-truth rotation

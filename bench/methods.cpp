@@ -100,9 +100,13 @@ PreparedTarget PrepareTarget(const BenchPair& pair, const std::vector<Method>& m
     CadLibrarySettings cad;
     cad.network_points = settings.r3pm.points;
     cad.fine = settings.r3pm.fine;
-    PointCloud surface;
-    surface.points = pair.target;
-    t.cad = CadLibrary::BuildModel("target", surface, 0, net, cad);
+    if (pair.cad_mesh) {
+      t.cad = CadLibrary::BuildModel("target", *pair.cad_mesh, net, cad);
+    } else {
+      PointCloud surface;
+      surface.points = pair.target;
+      t.cad = CadLibrary::BuildModel("target", surface, 0, net, cad);
+    }
   }
   if (Uses(methods, Method::kFpfhGicp) || Uses(methods, Method::kIcp) || Uses(methods, Method::kGicp))
     t.fine = FineTarget::Build(Subsample(pair.target, settings.fine_target_points, 0), settings.r3pm.fine);

@@ -20,6 +20,11 @@ std::vector<BenchPair> MakeProtocolPairs(const ShapePool& pool, const ProtocolRe
                                           : std::min(pool.size(), static_cast<size_t>(request.limit));
   std::vector<BenchPair> pairs;
   pairs.reserve(shapes * request.seeds.size());
+  // P2 registers a scan to the CAD part; P1 and P1-partial are cloud-to-cloud by definition.
+  std::vector<std::shared_ptr<const TriangleMesh>> meshes(shapes);
+  if (request.settings.protocol == PairProtocol::kP2)
+    for (size_t i = 0; i < shapes; ++i)
+      if (!pool.shapes()[i].mesh.empty()) meshes[i] = std::make_shared<const TriangleMesh>(pool.shapes()[i].mesh);
   for (size_t s = 0; s < request.seeds.size(); ++s) {
     for (size_t i = 0; i < shapes; ++i) {
       const PoolShape& shape = pool.shapes()[i];
@@ -32,6 +37,7 @@ std::vector<BenchPair> MakeProtocolPairs(const ShapePool& pool, const ProtocolRe
       b.target = std::move(pair.target);
       b.ground_truth = {pair.source_to_target};
       b.initial_rotation_deg = pair.rotation_deg;
+      b.cad_mesh = meshes[i];  // P2's target is a sample of this mesh, in the same frame
       pairs.push_back(std::move(b));
     }
   }
