@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Horizontal scale and faults, measured with host binaries on loopback:
-#   deploy/test-scale.sh [BUILD_DIR] [--requests N] [--concurrency C] [--json FILE]
+#   deploy/test-scale.sh [BUILD_DIR] [--requests N] [--concurrency C] [--rounds R] [--json FILE]
 # BUILD_DIR (default build/release) holds server/r3pm-server and client/r3pm-client.
 #
 # 1. throughput: 1 and then 3 r3pm-server processes (--workers 1 each), the
 #    client's closed-loop load (`r3pm-client load`, round_robin over an ipv4:
-#    target) at fixed concurrency C for N requests; speedup 3 vs 1, the ideal on
-#    this machine (min(3, cores)), server CPU-seconds per request.
+#    target) at fixed concurrency C for N requests, R rounds alternating 1 and 3
+#    (the medians count: other jobs on a shared machine make single runs noisy);
+#    speedup 3 vs 1, the ideal on this machine (min(3, cores)), server CPU per request.
 # 2. kill -9 one of 3 replicas once a third of the requests are done, with the
 #    client's retry policy (--retries 3, UNAVAILABLE) and without it.
 # 3. SIGTERM one of 3 under load (rolling update): its in-flight requests finish,
@@ -18,13 +19,15 @@ cd "$(dirname "$0")/.."
 build=build/release
 requests=60
 concurrency=6
+rounds=3
 json_out=""
 while (($#)); do
   case "$1" in
     --requests) requests=$2; shift ;;
     --concurrency) concurrency=$2; shift ;;
+    --rounds) rounds=$2; shift ;;
     --json) json_out=$2; shift ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     -*) echo "test-scale: unknown option '$1'" >&2; exit 2 ;;
     *) build=$1 ;;
   esac
@@ -53,6 +56,9 @@ trap 'stop_servers; rm -rf "$work"' EXIT
 free_port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
 cpu_s() {  # CPU seconds (user + system) a process has used so far
   awk -v hz="$(getconf CLK_TCK)" '{sub(/^.*\) /, ""); print ($12 + $13) / hz}' "/proc/$1/stat"
+}
+proc_stat() {  # busy and total jiffies of the whole machine
+  awk '/^cpu / {t = 0; for (i = 2; i <= NF; i++) t += $i; print t - $5 - $6, t}' /proc/stat
 }
 metric_sum() {  # METRICS_PORT AWK_FILTER: sum of matching r3pm_requests_total / gauge samples
   curl -sf --max-time 2 "http://127.0.0.1:$1/metrics" | awk "$2 {s += \$NF} END {print s + 0}"
@@ -123,20 +129,29 @@ loadavg=$(cut -d' ' -f1-3 /proc/loadavg)
 log "build $build, $cores cores, load average $loadavg, N=$requests requests, C=$concurrency"
 
 # ---- 1. throughput, 1 vs 3 replicas ----
+for ((round = 1; round <= rounds; round++)); do
 for n in 1 3; do
-  run=scale$n
+  run=scale$n-$round
   start_servers "$n"
   run_load "$work/warm$n.json" 0 $((2 * n))  # first requests per process build caches
   declare -a before=()
   for pid in "${pids[@]}"; do before+=("$(cpu_s "$pid")"); done
+  read -r busy0 total0 < <(proc_stat)
   run_load "$work/load$n.json" 0 "$requests"
+  read -r busy1 total1 < <(proc_stat)
   cpu=0
   for i in "${!pids[@]}"; do cpu=$(awk -v a="$cpu" -v b="$(cpu_s "${pids[$i]}")" -v c="${before[$i]}" 'BEGIN {print a + b - c}'); done
   read -r cu cs < <(tail -1 "$work/load$n.json.time")
-  record "throughput, $n replica$([[ $n == 1 ]] || echo s)" "$work/load$n.json" replicas="$n" \
-    server_cpu_s="$cpu" client_cpu_s="$(awk -v a="$cu" -v b="$cs" 'BEGIN {print a + b}')"
+  client_cpu=$(awk -v a="$cu" -v b="$cs" 'BEGIN {print a + b}')
+  # Cores the rest of the machine (other jobs) kept busy meanwhile: all busy
+  # time minus the servers' and the client's own.
+  others=$(awk -v b=$((busy1 - busy0)) -v t=$((total1 - total0)) -v n="$cores" -v s="$cpu" -v c="$client_cpu" \
+    -v hz="$(getconf CLK_TCK)" 'BEGIN {w = t / n / hz; printf "%.2f", (b / hz - s - c) / w}')
+  record "throughput, $n replica$([[ $n == 1 ]] || echo s) (round $round)" "$work/load$n.json" replicas="$n" \
+    round="$round" server_cpu_s="$cpu" client_cpu_s="$client_cpu" other_jobs_cores="$others"
   log "$(tail -1 "$results")"
   stop_servers
+done
 done
 
 # ---- 2./3. faults on 3 replicas ----
@@ -201,20 +216,28 @@ fault_run "SIGTERM one of 3, no retries" 0 TERM
 
 # ---- summary ----
 /usr/bin/python3 - "$results" "$cores" "$loadavg" "$requests" "$concurrency" "${json_out:-}" <<'EOF'
-import json, sys
+import json, statistics, sys
 path, cores, loadavg, n, c, out = sys.argv[1:]
 rows = [json.loads(l) for l in open(path)]
 cores = int(cores)
-one, three = rows[0], rows[1]
-speedup = three["throughput_rps"] / one["throughput_rps"] if one["throughput_rps"] else 0
+rps = {k: [r["throughput_rps"] for r in rows if r.get("round") and r["replicas"] == k] for k in (1, 3)}
+med = {k: statistics.median(v) for k, v in rps.items()}
+cpu = {k: statistics.median(r["server_cpu_s"] / r["succeeded"] * 1000 for r in rows
+                            if r.get("round") and r["replicas"] == k and r["succeeded"]) for k in (1, 3)}
+speedup = med[3] / med[1] if med[1] else 0
 ideal = min(3, cores)
+others = {k: statistics.median(r["other_jobs_cores"] for r in rows if r.get("round") and r["replicas"] == k)
+          for k in (1, 3)}
+got = {k: statistics.median(r["server_cpu_s"] / r["duration_s"] for r in rows if r.get("round") and r["replicas"] == k)
+       for k in (1, 3)}
 print()
 print(f"R3PM scale test: {n} requests per run, concurrency {c}, {cores} cores, load average at start {loadavg}")
 print(f"{'run':32} {'sent':>5} {'ok':>5} {'fail':>5} {'req/s':>7} {'p50 ms':>8} {'p99 ms':>8}  notes")
 for r in rows:
     notes = []
     if "server_cpu_s" in r and r["succeeded"]:
-        notes.append(f"server CPU {r['server_cpu_s'] / r['succeeded'] * 1000:.0f} ms/request")
+        notes.append(f"server CPU {r['server_cpu_s'] / r['succeeded'] * 1000:.0f} ms/request, "
+                     f"{r['server_cpu_s'] / r['duration_s']:.2f} cores; other jobs {r['other_jobs_cores']:.2f} cores")
     if r["errors"]:
         notes.append("errors " + ",".join(f"{k}:{v}" for k, v in r["errors"].items()))
     if "signal" in r:
@@ -226,10 +249,24 @@ for r in rows:
     print(f"{r['run']:32} {r['sent']:5} {r['succeeded']:5} {r['failed']:5} {r['throughput_rps']:7.2f} "
           f"{r['p50_ms']:8.0f} {r['p99_ms']:8.0f}  {'; '.join(notes)}")
 print()
+print(f"throughput, median of {len(rps[1])} rounds: 1 replica {med[1]:.2f} req/s "
+      f"({min(rps[1]):.2f}..{max(rps[1]):.2f}), 3 replicas {med[3]:.2f} req/s ({min(rps[3]):.2f}..{max(rps[3]):.2f}); "
+      f"server CPU {cpu[1]:.0f} vs {cpu[3]:.0f} ms/request")
+# Per core: requests per second of server CPU. Equal for 1 and 3 replicas means
+# spreading the load costs nothing per request; throughput is then bound by the
+# cores the servers get (other jobs kept about this many busy meanwhile).
+print(f"per-core efficiency: {1000 / cpu[1]:.1f} vs {1000 / cpu[3]:.1f} req/s per busy server core "
+      f"({cpu[1] / cpu[3]:.0%}); the servers got {got[1]:.2f} / {got[3]:.2f} cores, "
+      f"other jobs kept {others[1]:.2f} / {others[3]:.2f} of {cores} cores busy")
 print(f"speedup 3 vs 1 replicas: {speedup:.2f}x; ideal on {cores} cores: {ideal}x "
       f"(3 single-worker servers cannot use more cores than exist); scaling efficiency {speedup / ideal:.0%}; "
       f"per replica {speedup / 3:.0%}")
 summary = {"cores": cores, "loadavg_at_start": loadavg, "requests": int(n), "concurrency": int(c),
+           "throughput_median_rps": {"1": med[1], "3": med[3]},
+           "server_cpu_ms_per_request_median": {"1": round(cpu[1], 1), "3": round(cpu[3], 1)},
+           "per_core_efficiency_3_vs_1": round(cpu[1] / cpu[3], 3),
+           "other_jobs_cores_median": {"1": others[1], "3": others[3]},
+           "server_cores_median": {"1": round(got[1], 3), "3": round(got[3], 3)},
            "speedup_3_vs_1": round(speedup, 3), "ideal_speedup_here": ideal,
            "scaling_efficiency": round(speedup / ideal, 3), "runs": rows}
 if out:
