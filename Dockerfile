@@ -6,7 +6,6 @@
 # Builder: Debian 12 with the project's own dependency script, Release, for a
 # portable x86-64-v3 (AVX2 + FMA) CPU baseline instead of the build host's CPU.
 FROM debian:bookworm AS builder
-ARG R3PM_MARCH=x86-64-v3
 # Sources live at the runtime's model path, so the defaults compiled into the
 # binaries (models/ next to the sources) are also right inside the image.
 WORKDIR /opt/r3pm
@@ -19,6 +18,8 @@ COPY proto/ proto/
 COPY core/ core/
 COPY server/ server/
 COPY client/ client/
+# Declared here, not at the top: a different value rebuilds only the compile step.
+ARG R3PM_MARCH=x86-64-v3
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DR3PM_NATIVE=OFF -DR3PM_MARCH="${R3PM_MARCH}" \
       -DR3PM_BUILD_TESTS=OFF -DR3PM_BUILD_BENCH=OFF \
     && cmake --build /build -j "$(nproc)" --target r3pm-server r3pm-client r3pm \
