@@ -198,5 +198,7 @@ log "podman stop: exit code 0 after ${times[stop]} s, log: received SIGTERM, dra
 total=$(seconds_since "$t0")
 echo
 echo "test-container: PASS in $total s (image $((size / 1000000)) MB)"
-printf '  %-9s %s\n' build "${times[build]:+${times[build]} s}${times[build]:-skipped}" healthy "${times[healthy]} s" \
+built=skipped
+[[ -z ${times[build]:-} ]] || built="${times[build]} s"
+printf '  %-9s %s\n' build "$built" healthy "${times[healthy]} s" \
   register "${times[register]} s" load "${times[load]} s" stop "${times[stop]} s"
