@@ -176,19 +176,23 @@ RegistrationServiceImpl::RegisterStream(grpc::CallbackServerContext* context) {
   return new StreamReactor(*this, context);
 }
 
+std::shared_ptr<const ServingAssets> RegistrationServiceImpl::UnaryAssets(
+    const grpc::CallbackServerContext& context, grpc::ServerUnaryReactor* reactor) const {
+  if (grpc::Status auth = Authenticate(context); !auth.ok()) {
+    reactor->Finish(auth);
+    return nullptr;
+  }
+  auto loaded = assets();
+  if (!loaded) reactor->Finish(NotReady());
+  return loaded;
+}
+
 grpc::ServerUnaryReactor* RegistrationServiceImpl::ListCadModels(
     grpc::CallbackServerContext* context, const v1::ListCadModelsRequest* /*request*/,
     v1::ListCadModelsResponse* response) {
   auto* reactor = context->DefaultReactor();
-  if (grpc::Status auth = Authenticate(*context); !auth.ok()) {
-    reactor->Finish(auth);
-    return reactor;
-  }
-  const auto loaded = assets();
-  if (!loaded) {
-    reactor->Finish(NotReady());
-    return reactor;
-  }
+  const auto loaded = UnaryAssets(*context, reactor);
+  if (!loaded) return reactor;
   for (const std::string& id : loaded->cad_library.ids()) {
     const CadModel& cad = loaded->cad_library.Get(id);
     v1::CadModelInfo* info = response->add_models();
@@ -206,15 +210,8 @@ grpc::ServerUnaryReactor* RegistrationServiceImpl::GetServerInfo(
     grpc::CallbackServerContext* context, const v1::GetServerInfoRequest* /*request*/,
     v1::ServerInfo* response) {
   auto* reactor = context->DefaultReactor();
-  if (grpc::Status auth = Authenticate(*context); !auth.ok()) {
-    reactor->Finish(auth);
-    return reactor;
-  }
-  const auto loaded = assets();
-  if (!loaded) {
-    reactor->Finish(NotReady());
-    return reactor;
-  }
+  const auto loaded = UnaryAssets(*context, reactor);
+  if (!loaded) return reactor;
   response->set_model_version(loaded->model_version);
   response->set_weights_checksum(loaded->weights_checksum);
   const Architecture& arch = loaded->net->architecture();

@@ -63,6 +63,10 @@ class RegistrationServiceImpl final : public v1::Registration::CallbackService {
   grpc::Status Admit(const grpc::CallbackServerContext& context);
   void Release();
   std::shared_ptr<const ServingAssets> assets() const;
+  // The unary methods' preamble: the assets, or null after finishing `reactor`
+  // with UNAUTHENTICATED or UNAVAILABLE (not loaded yet).
+  std::shared_ptr<const ServingAssets> UnaryAssets(const grpc::CallbackServerContext& context,
+                                                   grpc::ServerUnaryReactor* reactor) const;
   bool draining() const { return draining_.load(); }
   uint64_t max_scan_points() const { return config_.max_scan_points; }
   WorkerPool& pool() { return pool_; }
