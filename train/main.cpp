@@ -69,7 +69,8 @@ int main(int argc, char** argv) {
   app.add_option("--mix-scan", s.mix.p2, "Weight of simulated-scan pairs")->capture_default_str();
   app.add_option("--max-rotation", s.mix.max_rotation_deg, "Largest Euler angle of training poses")->capture_default_str();
   app.add_option("--global-feature", global_feature, "How phi's pooled vector enters descriptors: none | add")->capture_default_str();
-  app.add_option("--variant", variant, "Architecture variant name recorded in the weights")->capture_default_str();
+  app.add_option("--variant", variant, "Network variant: paper | context (paper + local geometric context)")
+      ->capture_default_str();
   app.add_option("--model-version", s.model_version, "Version string written into the weights")->capture_default_str();
   app.add_option("--export", export_path, "Copy the best weights here at the end");
   app.add_option("--eval", eval_model, "Evaluate this weights file instead of training");
@@ -131,8 +132,7 @@ int main(int argc, char** argv) {
     for (int b = 0; b < std::max(1, val_shapes / 8); ++b)
       validation.push_back(r3pm::train::MakeBatch(val_pool, val_mix, 8, s.points, 424242, b));
 
-    r3pm::Architecture arch = r3pm::PaperArchitecture();
-    arch.variant = variant;
+    r3pm::Architecture arch = r3pm::ArchitectureForVariant(variant);
     arch.global_feature = r3pm::GlobalFeatureModeFromString(global_feature);
     const auto summary = r3pm::train::Train(arch, train_pool, validation, s);
     std::cout << "done: " << summary.steps << " steps in " << summary.wall_seconds / 60 << " min; loss "

@@ -1,8 +1,10 @@
 #include "torch_model.h"
 
 #include <algorithm>
+#include <cstring>
 
 #include "r3pm/common/error.h"
+#include "r3pm/net/local_context.h"
 
 namespace r3pm::train {
 namespace {
@@ -27,7 +29,33 @@ torch::Tensor R3pmNetTorch::LinearLayer(const torch::Tensor& x, const std::strin
   return torch::nn::functional::linear(x, params_.at(prefix + ".weight"), params_.at(prefix + ".bias"));
 }
 
+torch::Tensor LocalPairInputs(const torch::Tensor& points, int neighbors, double radius) {
+  const int64_t b = points.size(0), n = points.size(1);
+  const torch::Tensor cpu = points.detach().to(torch::kCPU).contiguous();
+  torch::Tensor out = torch::empty({b, n, neighbors, kLocalPairInputs});
+  for (int64_t i = 0; i < b; ++i) {
+    // B x N x 3 row-major holds each cloud as the runtime's 3 x N column-major.
+    const Points cloud = Eigen::Map<const Points>(cpu[i].data_ptr<float>(), 3, n);
+    const Eigen::MatrixXf pairs = LocalPairFeatures(cloud, neighbors, static_cast<float>(radius));
+    std::memcpy(out[i].data_ptr<float>(), pairs.data(), sizeof(float) * static_cast<size_t>(pairs.size()));
+  }
+  return out;
+}
+
+torch::Tensor R3pmNetTorch::LocalFeatures(const torch::Tensor& points) const {
+  if (!architecture_.has_local_context()) return {};
+  torch::Tensor h = LocalPairInputs(points, architecture_.local_neighbors, architecture_.local_radius);
+  for (size_t i = 0; i + 1 < architecture_.local_widths.size(); ++i)
+    h = torch::relu(LinearLayer(h, Name("local", i)));
+  return std::get<0>(h.max(2));  // over the neighbours
+}
+
 torch::Tensor R3pmNetTorch::Features(const torch::Tensor& points) const {
+  if (!architecture_.has_local_context()) return PhiFeatures(points);
+  return torch::cat({PhiFeatures(points), LocalFeatures(points)}, 2);
+}
+
+torch::Tensor R3pmNetTorch::PhiFeatures(const torch::Tensor& points) const {
   torch::Tensor h = points;
   for (size_t i = 0; i + 1 < architecture_.phi_widths.size(); ++i)
     h = torch::relu(LinearLayer(h, Name("phi", i)));
@@ -105,11 +133,14 @@ ForwardOutput R3pmNetTorch::Forward(const torch::Tensor& source, const torch::Te
   ForwardOutput out;
   out.target_features = Features(target);
   const torch::Tensor target_sq = out.target_features.pow(2).sum(2);  // B x M
+  // Local context does not depend on the pose: once, from the source as given.
+  const torch::Tensor source_local = LocalFeatures(source);
   torch::Tensor moved = source;
   for (int it = 0; it < iterations; ++it) {
     IterationOutput step;
     std::tie(step.beta, step.alpha) = MatchParameters(moved, target);
-    out.source_features = Features(moved);
+    out.source_features = source_local.defined() ? torch::cat({PhiFeatures(moved), source_local}, 2)
+                                                 : PhiFeatures(moved);
     // Eq. soft_matching: log m_jk = -beta (||F_xj - F_yk||^2 - alpha).
     torch::Tensor dist = out.source_features.pow(2).sum(2, true) + target_sq.unsqueeze(1) -
                          2.0 * torch::matmul(out.source_features, out.target_features.transpose(1, 2));

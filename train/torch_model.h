@@ -33,8 +33,11 @@ class R3pmNetTorch : public torch::nn::Module {
 
   const Architecture& architecture() const { return architecture_; }
 
-  // phi (Eq. mapping): B x N x 3 -> B x N x D.
+  // The descriptor: phi (Eq. mapping) of B x N x 3 points, then, in the context
+  // variant, the local context of each point: B x N x D.
   torch::Tensor Features(const torch::Tensor& points) const;
+  // Local context alone (B x N x D_local); undefined tensor in the paper's variant.
+  torch::Tensor LocalFeatures(const torch::Tensor& points) const;
   // ParamNet: (beta, alpha), each B.
   std::pair<torch::Tensor, torch::Tensor> MatchParameters(const torch::Tensor& source,
                                                           const torch::Tensor& target) const;
@@ -50,9 +53,15 @@ class R3pmNetTorch : public torch::nn::Module {
 
  private:
   torch::Tensor LinearLayer(const torch::Tensor& x, const std::string& prefix) const;
+  torch::Tensor PhiFeatures(const torch::Tensor& points) const;
   Architecture architecture_;
   std::map<std::string, torch::Tensor> params_;
 };
+
+// The runtime's pair features (net/local_context.h) of every cloud of a B x N x 3
+// batch: B x N x k x kLocalPairInputs. Inputs, not learned: computed by the same
+// code the service runs, so training and inference see identical values.
+torch::Tensor LocalPairInputs(const torch::Tensor& points, int neighbors, double radius);
 
 // Log-domain Sinkhorn with slack row and column (RPMNet); returns log M without slack.
 torch::Tensor SinkhornLogDomain(const torch::Tensor& log_affinity, int iterations);

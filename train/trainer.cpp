@@ -81,6 +81,12 @@ void Export(const R3pmNetTorch& model, const TrainerSettings& settings, const Ru
 
 }  // namespace
 
+double LearningRateAt(const TrainerSettings& settings, int64_t step) {
+  if (settings.lr_half_life <= 0) return settings.learning_rate;
+  return std::max(settings.lr_min, settings.learning_rate *
+                                       std::pow(0.5, static_cast<double>(step) / settings.lr_half_life));
+}
+
 std::vector<double> ValidationRre(const R3pmNetTorch& model, const std::vector<Batch>& val, int iterations) {
   torch::NoGradGuard no_grad;
   std::vector<double> rre;
@@ -149,12 +155,9 @@ TrainingSummary Train(const Architecture& architecture, const ShapePool& train_p
     last_checkpoint = Clock::now();
   };
 
-  // The rate is a function of the step alone, so a resumed run follows the same
-  // schedule as an uninterrupted one (the optimizer file also stores a rate).
+  // Set every step, after the optimizer file (which stores a rate) was loaded.
   auto set_learning_rate = [&] {
-    double lr = settings.learning_rate;
-    if (settings.lr_half_life > 0)
-      lr = std::max(settings.lr_min, lr * std::pow(0.5, static_cast<double>(state.step) / settings.lr_half_life));
+    const double lr = LearningRateAt(settings, state.step);
     for (auto& group : optimizer.param_groups())
       static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
     return lr;

@@ -44,6 +44,11 @@ struct TrainingSummary {
   std::filesystem::path best_weights;
 };
 
+// The learning rate at `step`: halves every lr_half_life steps down to lr_min
+// (constant when lr_half_life is 0). A function of the step alone, so a resumed
+// run follows the same schedule as an uninterrupted one.
+double LearningRateAt(const TrainerSettings& settings, int64_t step);
+
 // Validation RRE (degrees) per pair, network alone, torch forward.
 std::vector<double> ValidationRre(const R3pmNetTorch& model, const std::vector<Batch>& val, int iterations);
 

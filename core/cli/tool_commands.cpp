@@ -61,6 +61,11 @@ Command AddInfoCommand(CLI::App& app) {
       j["feature_dim"] = a.feature_dim();
       j["global_feature"] = ToString(a.global_feature);
       j["phi_widths"] = a.phi_widths;
+      j["local_widths"] = a.local_widths;
+      if (a.has_local_context()) {
+        j["local_neighbors"] = a.local_neighbors;
+        j["local_radius"] = a.local_radius;
+      }
       j["param_widths"] = a.param_widths;
       j["param_head"] = a.param_head;
       j["sinkhorn_iterations"] = a.sinkhorn_iterations;
@@ -83,6 +88,11 @@ Command AddInfoCommand(CLI::App& app) {
               << "variant         " << a.variant << "\n"
               << "phi             " << widths(a.phi_widths) << " (global feature: " << ToString(a.global_feature)
               << ")\n"
+              << "local context   "
+              << (a.has_local_context() ? widths(a.local_widths) + " over " + std::to_string(a.local_neighbors) +
+                                              " neighbours, radius " + std::to_string(a.local_radius)
+                                        : std::string("none"))
+              << "\n"
               << "param_net       " << widths(a.param_widths) << " | head " << widths(a.param_head) << "\n"
               << "sinkhorn        " << a.sinkhorn_iterations << " iterations\n"
               << "parameters      " << parameters << "\n"

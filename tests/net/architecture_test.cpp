@@ -63,6 +63,36 @@ TEST(Architecture, ValidationNamesTheUnsupportedField) {
   a = PaperArchitecture();
   a.sinkhorn_iterations = 0;
   expect_field(a, "sinkhorn_iterations");
+  EXPECT_NO_THROW(ValidateArchitecture(ContextArchitecture()));
+  a = ContextArchitecture();
+  a.local_widths[0] = 4;
+  expect_field(a, "local_widths");
+  a = ContextArchitecture();
+  a.local_neighbors = 0;
+  expect_field(a, "local_neighbors");
+  a = ContextArchitecture();
+  a.local_radius = -0.1;
+  expect_field(a, "local_radius");
+}
+
+TEST(Architecture, ContextVariantAppendsLocalContextToPhi) {
+  const Architecture a = ContextArchitecture();
+  EXPECT_EQ(a.variant, "context");
+  EXPECT_TRUE(a.has_local_context());
+  EXPECT_FALSE(PaperArchitecture().has_local_context());
+  EXPECT_EQ(a.feature_dim(), a.phi_widths.back() + a.local_widths.back());
+  const auto specs = a.Tensors();
+  // The local branch's layers come last, after ParamNet.
+  EXPECT_EQ(specs[specs.size() - 6].name, "local.0.weight");
+  EXPECT_EQ(specs[specs.size() - 6].shape, (std::vector<int64_t>{64, kLocalPairInputs}));
+  EXPECT_EQ(specs.back().name, "local.2.bias");
+  EXPECT_EQ(a.Difference(PaperArchitecture()), "variant: context vs paper");
+  Architecture b = a;
+  b.local_radius = 0.3;
+  EXPECT_EQ(a.Difference(b).rfind("local_radius", 0), 0u) << a.Difference(b);
+  EXPECT_EQ(ArchitectureForVariant("context").Difference(a), "");
+  EXPECT_EQ(ArchitectureForVariant("paper").Difference(PaperArchitecture()), "");
+  EXPECT_THROW(ArchitectureForVariant("ppf"), Error);
 }
 
 TEST(Architecture, GlobalFeatureModeRoundTripsThroughText) {

@@ -22,6 +22,16 @@ inline Architecture SmallArchitecture() {
   return a;
 }
 
+// SmallArchitecture with the context variant's local-context branch.
+inline Architecture SmallContextArchitecture() {
+  Architecture a = SmallArchitecture();
+  a.variant = "test-small-context";
+  a.local_widths = {kLocalPairInputs, 16, 24};
+  a.local_neighbors = 8;
+  a.local_radius = 0.3;
+  return a;
+}
+
 // Small enough that flipping every byte of its file stays fast.
 inline Architecture TinyArchitecture() {
   Architecture a;

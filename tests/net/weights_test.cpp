@@ -223,6 +223,30 @@ TEST_F(WeightsFile, OtherFormatVersionIsUnsupported) {
   EXPECT_NE(std::string(e.what()).find("format version 2"), std::string::npos) << e.what();
 }
 
+TEST(LoadWeights, ContextVariantRoundTripsItsLocalContext) {
+  TempDir dir;
+  Weights w = RandomWeights(testing::SmallContextArchitecture(), 4);
+  SaveWeights(dir / "context.r3w", w);
+  const Weights loaded = LoadWeights(dir / "context.r3w");
+  EXPECT_EQ(loaded.architecture.Difference(w.architecture), "");
+  EXPECT_EQ(loaded.architecture.local_radius, 0.3);
+  EXPECT_EQ(loaded.tensors.at("local.1.weight").values, w.tensors.at("local.1.weight").values);
+}
+
+TEST_F(WeightsFile, FileWithoutLocalContextFieldsLoadsAsThePapersVariant) {
+  // Files written before local context existed lack its three fields.
+  const std::string old = WithEditedHeader(bytes_, [](std::string& header) {
+    Replace(header, R"("local_neighbors":16,)", "");
+    Replace(header, R"("local_radius":0.2,)", "");
+    Replace(header, R"("local_widths":[],)", "");
+  });
+  const auto path = dir_ / "old.r3w";
+  WriteBytes(path, old);
+  const Weights loaded = LoadWeights(path);
+  EXPECT_FALSE(loaded.architecture.has_local_context());
+  EXPECT_EQ(loaded.architecture.Difference(weights_.architecture), "");
+}
+
 TEST(LoadWeights, MissingFileIsNotFound) {
   TempDir dir;
   try {

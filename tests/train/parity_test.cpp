@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "r3pm/geometry/sampling.h"
+#include "r3pm/net/local_context.h"
 #include "r3pm/net/r3pm_net.h"
 #include "r3pm/synth/cad_parts.h"
 #include "r3pm/synth/pair_generator.h"
@@ -28,12 +29,19 @@ Eigen::Matrix4f ToEigen(const torch::Tensor& transform) {
   return m;
 }
 
-class ParityTest : public ::testing::TestWithParam<GlobalFeatureMode> {
+// The paper's variant with each global-feature mode, and the context variant.
+Architecture ArchitectureNamed(const std::string& name) {
+  if (name == "context") return ContextArchitecture();
+  Architecture a = PaperArchitecture();
+  a.global_feature = name == "paper_add" ? GlobalFeatureMode::kAdd : GlobalFeatureMode::kNone;
+  return a;
+}
+
+class ParityTest : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
     torch::set_num_threads(1);
-    arch_ = PaperArchitecture();
-    arch_.global_feature = GetParam();
+    arch_ = ArchitectureNamed(GetParam());
     weights_ = RandomWeights(arch_, 11);
     torch_model_ = std::make_unique<R3pmNetTorch>(arch_);
     torch_model_->LoadWeights(weights_);
@@ -85,8 +93,18 @@ TEST_P(ParityTest, TransformsAgreeForOneAndSeveralIterations) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(GlobalFeature, ParityTest,
-                         ::testing::Values(GlobalFeatureMode::kNone, GlobalFeatureMode::kAdd));
+TEST(LocalPairInputs, AreTheRuntimesPairFeaturesPerCloud) {
+  const Points a = GenerateCranfieldPart(CranfieldPart::kAngleBracket, 24).vertices.leftCols(80) / 100.0f;
+  const Points b = a * 0.5f;
+  torch::Tensor batch = torch::cat({ToTorch(a), ToTorch(b)}, 0);
+  const torch::Tensor t = LocalPairInputs(batch, 6, 0.3);
+  ASSERT_EQ(t.sizes(), (std::vector<int64_t>{2, 80, 6, kLocalPairInputs}));
+  const Eigen::MatrixXf eb = LocalPairFeatures(b, 6, 0.3f);
+  const Eigen::Map<const Eigen::MatrixXf> tb(t[1].contiguous().data_ptr<float>(), eb.rows(), eb.cols());
+  EXPECT_EQ((tb - eb).cwiseAbs().maxCoeff(), 0.0f);
+}
+
+INSTANTIATE_TEST_SUITE_P(Variants, ParityTest, ::testing::Values("paper", "paper_add", "context"));
 
 }  // namespace
 }  // namespace r3pm::train

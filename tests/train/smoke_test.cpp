@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "r3pm/net/r3pm_net.h"
 #include "r3pm/synth/shape_pool.h"
 #include "support/temp_dir.h"
@@ -20,13 +22,16 @@ ShapePool TinyPool() {
   return pool;
 }
 
-TEST(TrainingSmokeTest, LossDecreasesOnAFixedBatch) {
+class TrainingLoss : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(TrainingLoss, DecreasesOnAFixedBatch) {
   torch::set_num_threads(1);
   torch::manual_seed(0);
   const ShapePool pool = TinyPool();
   const Batch batch = MakeBatch(pool, AugmentationMix{}, 4, 64, 1, 0);
-  R3pmNetTorch model(PaperArchitecture());
-  model.LoadWeights(RandomWeights(PaperArchitecture(), 1));
+  const Architecture arch = ArchitectureForVariant(GetParam());
+  R3pmNetTorch model(arch);
+  model.LoadWeights(RandomWeights(arch, 1));
   torch::optim::Adam optimizer(model.parameters(), torch::optim::AdamOptions(1e-3));
   std::vector<double> losses;
   for (int step = 0; step < 20; ++step) {
@@ -38,6 +43,21 @@ TEST(TrainingSmokeTest, LossDecreasesOnAFixedBatch) {
   }
   const double first = (losses[0] + losses[1] + losses[2]) / 3, last = (losses[17] + losses[18] + losses[19]) / 3;
   EXPECT_LT(last, 0.8 * first) << "first " << first << " last " << last;
+}
+
+INSTANTIATE_TEST_SUITE_P(Variants, TrainingLoss, ::testing::Values("paper", "context"));
+
+TEST(LearningRateAt, HalvesEveryHalfLifeDownToTheFloor) {
+  TrainerSettings s;
+  s.learning_rate = 1e-3;
+  EXPECT_EQ(LearningRateAt(s, 5000), 1e-3);  // no half-life: constant
+  s.lr_half_life = 2000;
+  s.lr_min = 1e-4;
+  EXPECT_DOUBLE_EQ(LearningRateAt(s, 0), 1e-3);
+  EXPECT_DOUBLE_EQ(LearningRateAt(s, 2000), 5e-4);
+  EXPECT_DOUBLE_EQ(LearningRateAt(s, 4000), 2.5e-4);
+  EXPECT_NEAR(LearningRateAt(s, 1000), 1e-3 / std::sqrt(2.0), 1e-12);
+  EXPECT_DOUBLE_EQ(LearningRateAt(s, 100000), 1e-4);
 }
 
 TEST(TrainingSmokeTest, RunExportsReloadsAndResumes) {

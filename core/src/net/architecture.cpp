@@ -95,6 +95,8 @@ std::vector<TensorSpec> Architecture::Tensors() const {
     if (i + 2 < param_head.size())  // the last head layer is a plain Linear
       AddNorm(specs, "param.head_norm." + std::to_string(i), param_head[i + 1]);
   }
+  for (size_t i = 0; i + 1 < local_widths.size(); ++i)
+    AddLinear(specs, "local." + std::to_string(i), local_widths[i], local_widths[i + 1]);
   return specs;
 }
 
@@ -118,11 +120,41 @@ std::string Architecture::Difference(const Architecture& other) const {
   if (sinkhorn_iterations != other.sinkhorn_iterations)
     return differ("sinkhorn_iterations", std::to_string(sinkhorn_iterations),
                   std::to_string(other.sinkhorn_iterations));
+  if (local_widths != other.local_widths)
+    return differ("local_widths", Join(local_widths), Join(other.local_widths));
+  if (has_local_context() && local_neighbors != other.local_neighbors)
+    return differ("local_neighbors", std::to_string(local_neighbors),
+                  std::to_string(other.local_neighbors));
+  if (has_local_context() && local_radius != other.local_radius)
+    return differ("local_radius", std::to_string(local_radius), std::to_string(other.local_radius));
   return "";
 }
 
 Architecture PaperArchitecture() {
   return Architecture{};
+}
+
+Architecture ContextArchitecture() {
+  Architecture a;
+  a.variant = "context";
+  a.phi_widths = {3, 64, 64, 64};
+  a.local_widths = {kLocalPairInputs, 64, 64, 128};
+  a.local_neighbors = 16;
+  a.local_radius = 0.2;
+  // ParamNet predicts two scalars; a quarter of the paper's width costs a third
+  // of the compute per iteration.
+  a.param_widths = {4, 64, 64, 128, 256};
+  a.param_groups = {8, 8, 8, 16};
+  a.param_head = {256, 128, 64, 2};
+  a.param_head_groups = {8, 8};
+  return a;
+}
+
+Architecture ArchitectureForVariant(const std::string& variant) {
+  if (variant == "paper") return PaperArchitecture();
+  if (variant == "context") return ContextArchitecture();
+  throw Error(ErrorCode::kInvalidArgument,
+              "unknown network variant '" + variant + "' (expected \"paper\" or \"context\")");
 }
 
 void ValidateArchitecture(const Architecture& arch) {
@@ -137,6 +169,15 @@ void ValidateArchitecture(const Architecture& arch) {
                 "must end with 2 outputs (beta, alpha), got " + Join(arch.param_head));
   CheckGroups("param_head_groups", arch.param_head_groups,
               std::vector<int>(arch.param_head.begin() + 1, arch.param_head.end() - 1));
+  if (arch.has_local_context()) {
+    CheckWidths("local_widths", arch.local_widths, kLocalPairInputs);
+    if (arch.local_neighbors < 1 || arch.local_neighbors > kMaxLocalNeighbors)
+      Unsupported("local_neighbors", "must be in 1.." + std::to_string(kMaxLocalNeighbors) +
+                                         ", got " + std::to_string(arch.local_neighbors));
+    if (!(arch.local_radius > 0.0 && arch.local_radius <= 2.0))
+      Unsupported("local_radius", "must be in (0, 2] (unit-sphere units), got " +
+                                      std::to_string(arch.local_radius));
+  }
   if (arch.sinkhorn_iterations < 1 || arch.sinkhorn_iterations > kMaxSinkhornIterations)
     Unsupported("sinkhorn_iterations", "must be in 1.." + std::to_string(kMaxSinkhornIterations) +
                                            ", got " + std::to_string(arch.sinkhorn_iterations));

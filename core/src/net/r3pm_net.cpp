@@ -3,6 +3,7 @@
 #include "r3pm/common/error.h"
 #include "r3pm/net/features.h"
 #include "r3pm/net/kabsch.h"
+#include "r3pm/net/local_context.h"
 #include "r3pm/net/matching.h"
 #include "r3pm/net/param_net.h"
 #include "workspace.h"
@@ -16,6 +17,7 @@ NetWorkspace& NetWorkspace::operator=(NetWorkspace&&) noexcept = default;
 
 struct R3pmNet::Layers {
   PhiNet phi;
+  LocalContextNet local;  // empty in the paper's variant
   ParamNet param;
 };
 
@@ -36,6 +38,7 @@ R3pmNet::R3pmNet(Weights weights) : weights_(std::move(weights)) {
   ValidateWeights(weights_);
   auto layers = std::make_shared<Layers>();
   layers->phi = PhiNetFromWeights(weights_);
+  layers->local = LocalContextNetFromWeights(weights_);
   layers->param = ParamNetFromWeights(weights_);
   layers_ = std::move(layers);
 }
@@ -46,7 +49,13 @@ std::shared_ptr<const R3pmNet> R3pmNet::Load(const std::filesystem::path& path) 
 
 Eigen::MatrixXf R3pmNet::Features(const Points& points, int threads) const {
   CheckCloud(points, "input");
-  return PhiFeatures(layers_->phi, points, threads);
+  const Eigen::Index phi_dim = layers_->phi.feature_dim();
+  Eigen::MatrixXf features(phi_dim + layers_->local.dim(), points.cols());
+  PhiScratch scratch;
+  PhiFeatures(layers_->phi, points, threads, scratch, features.topRows(phi_dim));
+  if (layers_->local.dim() > 0)
+    LocalContextFeatures(layers_->local, points, threads, features.bottomRows(layers_->local.dim()));
+  return features;
 }
 
 CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
@@ -54,11 +63,12 @@ CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
                                NetWorkspace& workspace, int threads) const {
   CheckCloud(source, "source");
   CheckCloud(cad, "CAD");
-  if (cad_features.rows() != layers_->phi.feature_dim() || cad_features.cols() != cad.cols())
+  const Eigen::Index phi_dim = layers_->phi.feature_dim(), local_dim = layers_->local.dim();
+  if (cad_features.rows() != phi_dim + local_dim || cad_features.cols() != cad.cols())
     throw Error(ErrorCode::kInvalidArgument,
                 "R3PM-Net: CAD features are " + std::to_string(cad_features.rows()) + " x " +
                     std::to_string(cad_features.cols()) + ", expected " +
-                    std::to_string(layers_->phi.feature_dim()) + " x " +
+                    std::to_string(phi_dim + local_dim) + " x " +
                     std::to_string(cad.cols()) + " (Features(cad))");
   if (iterations < 1 || iterations > kMaxCoarseIterations)
     throw Error(ErrorCode::kInvalidArgument, "R3PM-Net: iterations must be in 1.." +
@@ -66,7 +76,9 @@ CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
                                                  std::to_string(iterations));
   NetWorkspace::Buffers& ws = workspace.buffers();
   const Eigen::Index n = source.cols(), m = cad.cols();
-  auto features = ws.source_features.Shape(layers_->phi.feature_dim(), n);
+  auto features = ws.source_features.Shape(phi_dim + local_dim, n);
+  // Local context does not depend on the pose: once per call, from the source as given.
+  if (local_dim > 0) LocalContextFeatures(layers_->local, source, threads, features.bottomRows(local_dim));
   auto assignment = ws.assignment.Shape(n, m);
   Points& moved = ws.moved_source;
   moved = source;
@@ -76,7 +88,7 @@ CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
     CoarseIteration step;
     const MatchParameters params =
         PredictMatchParameters(layers_->param, moved, cad, threads, ws.param);
-    PhiFeatures(layers_->phi, moved, threads, ws.phi, features);
+    PhiFeatures(layers_->phi, moved, threads, ws.phi, features.topRows(phi_dim));
     FeatureAffinity(features, cad_features, params, assignment, threads);
     SinkhornLogDomainInPlace(assignment, weights_.architecture.sinkhorn_iterations, threads);
     EstimateCorrespondences(assignment, cad, ws.correspondences);

@@ -57,6 +57,9 @@ Json ArchitectureToJson(const Architecture& a) {
               {"param_head", a.param_head},
               {"param_head_groups", a.param_head_groups},
               {"sinkhorn_iterations", a.sinkhorn_iterations},
+              {"local_widths", a.local_widths},
+              {"local_neighbors", a.local_neighbors},
+              {"local_radius", a.local_radius},
               {"feature_dim", a.feature_dim()}};
 }
 
@@ -91,6 +94,12 @@ Architecture ArchitectureFromJson(const Json& j, const std::string& path) {
   a.param_head = Field<std::vector<int>>(j, "param_head", where, path);
   a.param_head_groups = Field<std::vector<int>>(j, "param_head_groups", where, path);
   a.sinkhorn_iterations = Field<int>(j, "sinkhorn_iterations", where, path);
+  // Files written before local context existed have none of its fields.
+  if (j.contains("local_widths")) {
+    a.local_widths = Field<std::vector<int>>(j, "local_widths", where, path);
+    a.local_neighbors = Field<int>(j, "local_neighbors", where, path);
+    a.local_radius = Field<double>(j, "local_radius", where, path);
+  }
   try {
     ValidateArchitecture(a);
   } catch (const Error& e) {
@@ -100,7 +109,7 @@ Architecture ArchitectureFromJson(const Json& j, const std::string& path) {
   if (feature_dim != a.feature_dim())
     Fail(ErrorCode::kDataLoss, path,
          "header field 'architecture.feature_dim' is " + std::to_string(feature_dim) +
-             " but phi_widths ends at " + std::to_string(a.feature_dim()));
+             " but phi and local context give " + std::to_string(a.feature_dim()));
   return a;
 }
 

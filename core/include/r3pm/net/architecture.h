@@ -32,8 +32,18 @@ struct Architecture {
   std::vector<int> param_head = {1024, 512, 256, 2};  // last layer -> (beta, alpha) pre-softplus
   std::vector<int> param_head_groups = {16, 16};      // GroupNorm groups for hidden head layers
   int sinkhorn_iterations = 5;
+  // Local geometric context (the "context" variant; empty in the paper's): a
+  // PointNet over each point's neighbourhood of rotation-invariant pair features
+  // (net/local_context.h), max-pooled over the neighbours and appended to phi's
+  // descriptor. Widths start at kLocalPairInputs; ReLU after every layer.
+  std::vector<int> local_widths;
+  int local_neighbors = 16;    // neighbours sampled per point
+  double local_radius = 0.2;   // neighbourhood radius, unit-sphere units
 
-  int feature_dim() const { return phi_widths.back(); }
+  bool has_local_context() const { return !local_widths.empty(); }
+  int phi_dim() const { return phi_widths.back(); }
+  int local_dim() const { return has_local_context() ? local_widths.back() : 0; }
+  int feature_dim() const { return phi_dim() + local_dim(); }
   // Every tensor in file order, e.g. phi.0.weight [64,3], phi.0.bias [64], ...,
   // param.conv.0.weight, param.conv.0.bias, param.norm.0.weight, param.norm.0.bias, ...
   std::vector<TensorSpec> Tensors() const;
@@ -43,6 +53,16 @@ struct Architecture {
 
 // The paper's network: phi without the pooled vector in the descriptor.
 Architecture PaperArchitecture();
+// The paper's network plus local geometric context, with a smaller phi and
+// ParamNet: the descriptor then says what the surface around a point looks like,
+// not only where the point is, which the paper's xyz-only phi cannot.
+Architecture ContextArchitecture();
+// "paper" or "context"; throws kInvalidArgument on any other name.
+Architecture ArchitectureForVariant(const std::string& variant);
+
+// Channels of one neighbour pair feature (net/local_context.h).
+inline constexpr int kLocalPairInputs = 5;
+inline constexpr int kMaxLocalNeighbors = 256;
 
 // Bounds the runtime accepts; they keep a corrupt or hostile header from asking
 // for absurd allocations before its sizes are checked against the file.
