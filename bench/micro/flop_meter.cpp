@@ -11,14 +11,14 @@ double ThreadCpuSeconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
+}  // namespace
+
 double LinearFlops(const std::vector<LinearLayer>& layers, Eigen::Index columns) {
   double multiply_adds = 0;
   for (const LinearLayer& layer : layers)
     multiply_adds += static_cast<double>(layer.in() * layer.out());
   return 2.0 * multiply_adds * static_cast<double>(columns);
 }
-
-}  // namespace
 
 double PhiFlops(const PhiNet& phi, Eigen::Index points) {
   return LinearFlops(phi.layers, points);

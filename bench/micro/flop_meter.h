@@ -11,6 +11,7 @@ namespace r3pm::micro {
 
 // Multiply-adds of the linear layers, counted as 2 FLOPs each; ReLU, GroupNorm,
 // bias and max-pool are left out (a few FLOPs per activation, < 1 %).
+double LinearFlops(const std::vector<LinearLayer>& layers, Eigen::Index columns);
 double PhiFlops(const PhiNet& phi, Eigen::Index points);
 double ParamNetFlops(const ParamNet& net, Eigen::Index source_points, Eigen::Index cad_points);
 // The GEMM F_x^T F_y; the squared norms are O((N + M) D) and left out.

@@ -7,6 +7,7 @@
 #include "flop_meter.h"
 #include "micro_benchmarks.h"
 #include "r3pm/net/kabsch.h"
+#include "r3pm/net/local_context.h"
 #include "r3pm/net/matching.h"
 #include "r3pm/net/scratch.h"
 
@@ -55,6 +56,22 @@ void ParamNetForward(benchmark::State& state, MicroWorld& world, const PeakRecor
   meter.Finish(&peak);
 }
 
+// The context variant's local descriptors (pair features + MLP + max), once per
+// cloud; random weights of ContextArchitecture, whatever model the world loaded.
+void LocalContext(benchmark::State& state, MicroWorld& world, const PeakRecord& peak) {
+  const Eigen::Index n = state.range(0);
+  const StageInputs& in = world.Inputs(n);
+  static const LocalContextNet net = LocalContextNetFromWeights(RandomWeights(ContextArchitecture(), 1));
+  Eigen::MatrixXf out(net.dim(), n);
+  FlopMeter meter(state, LinearFlops(net.layers, n * net.neighbors));
+  for (auto _ : state) {
+    LocalContextFeatures(net, in.source, kThreads, out);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  meter.Finish(&peak);
+}
+
 // The inputs of the matching steps: features and parameters of the first iteration.
 struct MatchInputs {
   Eigen::MatrixXf source_features;
@@ -64,7 +81,7 @@ struct MatchInputs {
 
 MatchInputs MakeMatchInputs(MicroWorld& world, const StageInputs& in) {
   MatchInputs m;
-  m.source_features = PhiFeatures(world.phi(), in.source, kThreads);
+  m.source_features = world.net().Features(in.source, kThreads);
   m.params = PredictMatchParameters(world.param(), in.source, in.cad->network_points, kThreads);
   m.log_affinity = FeatureAffinity(m.source_features, in.cad->network_features, m.params, kThreads);
   m.assignment =
@@ -144,7 +161,7 @@ void CoarseNetwork(benchmark::State& state, MicroWorld& world, const PeakRecord&
   const Eigen::Index m = in.cad->network_points.cols();
   NetWorkspace workspace;
   const double per_iteration = PhiFlops(world.phi(), n) + ParamNetFlops(world.param(), n, m) +
-                               AffinityFlops(world.phi().feature_dim(), n, m) +
+                               AffinityFlops(world.net().architecture().feature_dim(), n, m) +
                                CorrespondenceFlops(n, m);
   FlopMeter meter(state, kCoarseIterations * per_iteration);
   for (auto _ : state) {
@@ -177,6 +194,8 @@ void RegisterNetworkBenchmarks(MicroWorld& world, PeakRecord& peak) {
     return [&world, stage](benchmark::State& s) { stage(s, world); };
   };
   each_n(benchmark::RegisterBenchmark("phi_forward", with_peak(PhiForward)),
+         benchmark::kMicrosecond);
+  each_n(benchmark::RegisterBenchmark("local_context", with_peak(LocalContext)),
          benchmark::kMicrosecond);
   each_n(benchmark::RegisterBenchmark("param_net", with_peak(ParamNetForward)),
          benchmark::kMicrosecond);
