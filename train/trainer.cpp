@@ -166,11 +166,19 @@ TrainingSummary Train(const Architecture& architecture, const ShapePool& train_p
   while (elapsed() < budget_s && (settings.max_steps < 0 || state.step < settings.max_steps)) {
     const double lr = set_learning_rate();
     const Batch batch = MakeBatch(train_pool, settings.mix, settings.batch_size, settings.points, settings.seed, state.step);
-    const ForwardOutput out = model.Forward(batch.source, batch.target, settings.train_iterations);
-    const LossTerms loss = R3pmLoss(out, batch.source, batch.gt, settings.loss);
-    optimizer.zero_grad();
-    loss.total.backward();
-    optimizer.step();
+    LossTerms loss;
+    try {
+      const ForwardOutput out = model.Forward(batch.source, batch.target, settings.train_iterations);
+      loss = R3pmLoss(out, batch.source, batch.gt, settings.loss);
+      optimizer.zero_grad();
+      loss.total.backward();
+      optimizer.step();
+    } catch (const c10::Error& e) {
+      // Non-finite weights surface as a failed SVD deep in torch; say what happened.
+      const std::string what = e.what_without_backtrace();
+      throw Error(ErrorCode::kInternal, "training diverged at step " + std::to_string(state.step + 1) + ": " +
+                                            what.substr(0, what.find('\n')));
+    }
     ++state.step;
     const double value = loss.total.item<double>();
     if (!std::isfinite(value))
