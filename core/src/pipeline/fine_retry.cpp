@@ -11,10 +11,7 @@ namespace {
 
 // Share of `source` within tau of the CAD surface under `estimate`.
 double Fitness(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate, double tau_cad) {
-  Eigen::Matrix4d to_cad = Eigen::Matrix4d::Identity();
-  const Similarity back = cad.normalization.Inverse();
-  to_cad.topLeftCorner<3, 3>() *= back.scale;
-  to_cad.topRightCorner<3, 1>() = back.translation.cast<double>();
+  const Eigen::Matrix4d to_cad = SimilarityMatrix(cad.normalization.Inverse());
   const Points aligned = TransformPoints(to_cad * estimate.cast<double>(), source);
   const float tau2 = static_cast<float>(tau_cad * tau_cad);
   Eigen::Index inliers = 0;

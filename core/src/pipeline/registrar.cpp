@@ -22,12 +22,6 @@ Eigen::Matrix4d ScaleMatrix(double s) {
   return m;
 }
 
-Eigen::Matrix4d SimilarityMatrix(const Similarity& sim) {
-  Eigen::Matrix4d m = ScaleMatrix(sim.scale);
-  m.topRightCorner<3, 1>() = sim.translation.cast<double>();
-  return m;
-}
-
 // Products of scales and rotations drift from SO(3) in the last bits; project back
 // so that callers always get an exactly rigid transform.
 Eigen::Matrix4d ProjectToRigid(const Eigen::Matrix4d& m) {

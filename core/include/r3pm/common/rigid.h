@@ -1,5 +1,6 @@
 #pragma once
-// Rigid 4x4 transforms (double) applied to float clouds, and their inverses.
+// Rigid 4x4 transforms (double) applied to float clouds, their inverses, and
+// the 4x4 form of a similarity.
 
 #include "r3pm/common/types.h"
 
@@ -16,6 +17,14 @@ inline Eigen::Matrix4d InverseRigid(const Eigen::Matrix4d& t) {
   inverse.topLeftCorner<3, 3>() = t.topLeftCorner<3, 3>().transpose();
   inverse.topRightCorner<3, 1>() = -inverse.topLeftCorner<3, 3>() * t.topRightCorner<3, 1>();
   return inverse;
+}
+
+// x -> scale * x + translation as a 4x4 matrix.
+inline Eigen::Matrix4d SimilarityMatrix(const Similarity& sim) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() *= sim.scale;
+  m.topRightCorner<3, 1>() = sim.translation.cast<double>();
+  return m;
 }
 
 }  // namespace r3pm
