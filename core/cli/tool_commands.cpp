@@ -1,5 +1,6 @@
 // r3pm sample | info | parts: the small tools around registration.
 
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include <iostream>
@@ -77,6 +78,11 @@ Command AddInfoCommand(CLI::App& app) {
       std::cout << j.dump(2) << "\n";
       return 0;
     }
+    auto Decimal = [](double v) {
+      std::ostringstream out;
+      out << v;
+      return out.str();
+    };
     auto widths = [](const std::vector<int>& v) {
       std::string s;
       for (int x : v) s += (s.empty() ? "" : "-") + std::to_string(x);
@@ -90,7 +96,7 @@ Command AddInfoCommand(CLI::App& app) {
               << ")\n"
               << "local context   "
               << (a.has_local_context() ? widths(a.local_widths) + " over " + std::to_string(a.local_neighbors) +
-                                              " neighbours, radius " + std::to_string(a.local_radius)
+                                              " neighbours, radius " + Decimal(a.local_radius)
                                         : std::string("none"))
               << "\n"
               << "param_net       " << widths(a.param_widths) << " | head " << widths(a.param_head) << "\n"

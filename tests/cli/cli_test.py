@@ -108,7 +108,11 @@ def case_sample_and_info():
         weights = os.path.join(SOURCE, "models/r3pm-default.r3w")
         if os.path.exists(weights):
             info = json.loads(run("info", "--model", weights, "--json").stdout)
-            assert info["checksum"].startswith("sha256:") and info["feature_dim"] == 1024, info
+            assert info["checksum"].startswith("sha256:"), info
+            local = info["local_widths"][-1] if info["local_widths"] else 0
+            assert info["feature_dim"] == info["phi_widths"][-1] + local, info
+            sizes = [math.prod(t["shape"]) for t in info["tensors"]]
+            assert info["parameters"] == sum(sizes) > 0, info
         p = run("info", "--model", out, ok=False)  # a PLY is not a weights file
         assert "cloud.ply" in p.stderr, p.stderr
 
