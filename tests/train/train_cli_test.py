@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """r3pm-train as a user runs it: train the context variant, fine-tune from its
-file (the architecture comes from the file), and the errors of a mismatch.
+file (the architecture comes from the file), the errors of a mismatch, and a
+diverging run that leaves its last checkpoint intact.
 
 Usage: train_cli_test.py R3PM_TRAIN R3PM
 """
@@ -49,4 +50,12 @@ with tempfile.TemporaryDirectory() as tmp:
     assert "different network" in err and "variant: paper vs context" in err, err
     err = run(TRAIN, "--out", str(tmp / "bad"), "--variant", "ppf", "--steps", "1", *TINY, expect=2).stderr
     assert "unknown network variant 'ppf'" in err, err
+    # A run that diverges names the step and leaves the last good checkpoint as it was.
+    run(TRAIN, "--out", str(tmp / "div"), "--variant", "paper", "--steps", "2", *TINY)
+    good = (tmp / "div" / "checkpoint.r3w").read_bytes()
+    err = run(TRAIN, "--out", str(tmp / "div"), "--resume", "--steps", "10", "--lr", "1e8", *TINY,
+              expect=2).stderr
+    assert "training diverged at step 4" in err, err
+    assert (tmp / "div" / "checkpoint.r3w").read_bytes() == good
+    assert json.loads((tmp / "div" / "state.json").read_text())["step"] == 2
 print("ok")
