@@ -7,8 +7,8 @@
 // Thread safety, checked against PCL 1.13's code: with setSearchMethodTarget(tree,
 // true) neither Registration::initCompute nor CorrespondenceEstimation::initCompute
 // calls tree->setInputCloud, and no point representation is set on it, so the
-// shared KdTree is only queried (KdTreeFLANN::nearestKSearch is const and keeps no
-// per-query state). GICP reads target_covariances_ only when they are non-empty,
+// shared tree is only queried (KdTreeSearch answers from our immutable r3pm::KdTree,
+// which keeps no per-query state). GICP reads target_covariances_ only when they are non-empty,
 // and setInputTarget resets them, hence setTargetCovariances after it. The source
 // KD-tree, source covariances and Mahalanobis matrices belong to the per-call object.
 
@@ -29,6 +29,8 @@
 #include <pcl/registration/gicp.h>
 #include <pcl/registration/icp.h>
 #include <pcl/search/kdtree.h>
+
+#include "pcl_search_adapter.h"
 
 namespace r3pm {
 namespace {
@@ -165,7 +167,7 @@ std::shared_ptr<const FineTarget> FineTarget::Build(const Points& target,
                  "FineTarget::Build: target cloud");
   auto impl = std::make_unique<Impl>();
   impl->cloud = ToPcl(target);
-  impl->tree = std::make_shared<SearchTree>();
+  impl->tree = std::make_shared<KdTreeSearch>();
   impl->tree->setInputCloud(impl->cloud);
   impl->covariance_neighbors = settings.covariance_neighbors;
   TargetCovarianceEstimator estimator;
@@ -183,6 +185,7 @@ FineResult Align(Registration& registration, const PclCloud::ConstPtr& source,
                  const FineSettings& settings) {
   registration.setInputSource(source);
   registration.setSearchMethodTarget(target.tree, /*force_no_recompute=*/true);
+  registration.setSearchMethodSource(std::make_shared<KdTreeSearch>());  // built on the source by PCL
   registration.setInputTarget(target.cloud);
   registration.setMaxCorrespondenceDistance(settings.max_correspondence_distance);
   registration.setMaximumIterations(settings.max_iterations);

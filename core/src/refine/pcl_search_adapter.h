@@ -1,0 +1,74 @@
+#pragma once
+// PCL's registration classes search through pcl::search::KdTree, whose Debian
+// FLANN opens an OpenMP parallel region for every single query: with GICP's
+// thousands of one-point queries per request that bookkeeping cost more than the
+// searches (r3pm-micro gicp). This adapter keeps PCL's algorithms and answers
+// their queries with our own KD-tree (exact, immutable, thread-safe to query).
+// Included only by pcl_registration.cpp, the one translation unit that sees PCL.
+
+#include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
+
+#include <algorithm>
+#include <string>
+
+#include "r3pm/common/error.h"
+#include "r3pm/geometry/kdtree.h"
+
+namespace r3pm {
+
+class KdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
+ public:
+  using Base = pcl::search::KdTree<pcl::PointXYZ>;
+  using Base::nearestKSearch;  // PCL's index-based overloads forward to ours
+  using Base::radiusSearch;
+
+  // Builds our tree only (not FLANN's): PCL calls this for the source cloud of every
+  // request, and once for a CAD model's target.
+  void setInputCloud(const PointCloudConstPtr& cloud, const IndicesConstPtr& indices = IndicesConstPtr()) override {
+    input_ = cloud;
+    indices_ = indices;
+    const bool subset = indices != nullptr && !indices->empty();
+    const size_t n = subset ? indices->size() : cloud->size();
+    Points points(3, static_cast<Eigen::Index>(n));
+    for (size_t i = 0; i < n; ++i) {
+      const pcl::PointXYZ& p = (*cloud)[subset ? static_cast<size_t>((*indices)[i]) : i];
+      points.col(static_cast<Eigen::Index>(i)) = Eigen::Vector3f(p.x, p.y, p.z);
+    }
+    tree_points_ = r3pm::KdTree(std::move(points));
+  }
+
+  int nearestKSearch(const pcl::PointXYZ& point, int k, pcl::Indices& k_indices,
+                     std::vector<float>& k_sqr_distances) const override {
+    const Eigen::Vector3f query(point.x, point.y, point.z);
+    if (k == 1) {  // GICP's correspondence search: no allocation
+      const Neighbor n = tree_points_.Nearest(query);
+      k_indices.assign(1, CloudIndex(n.index));
+      k_sqr_distances.assign(1, n.squared_distance);
+      return 1;
+    }
+    const std::vector<Neighbor> found = tree_points_.KNearest(query, k);
+    k_indices.resize(found.size());
+    k_sqr_distances.resize(found.size());
+    for (size_t i = 0; i < found.size(); ++i) {
+      k_indices[i] = CloudIndex(found[i].index);
+      k_sqr_distances[i] = found[i].squared_distance;
+    }
+    return static_cast<int>(found.size());
+  }
+
+  // Neither GICP nor ICP asks for a radius; refuse rather than answer approximately.
+  int radiusSearch(const pcl::PointXYZ&, double, pcl::Indices&, std::vector<float>&, unsigned int) const override {
+    throw Error(ErrorCode::kInternal, "KdTreeSearch: radius search is not provided");
+  }
+
+ private:
+  pcl::index_t CloudIndex(Eigen::Index tree_index) const {
+    const bool subset = indices_ != nullptr && !indices_->empty();
+    return subset ? (*indices_)[static_cast<size_t>(tree_index)] : static_cast<pcl::index_t>(tree_index);
+  }
+
+  r3pm::KdTree tree_points_;
+};
+
+}  // namespace r3pm
