@@ -127,6 +127,52 @@ TEST(KdTree, KNearestReturnsWholeTreeWhenKExceedsSize) {
   ExpectKNearestMatchesBruteForce(RandomCloud(40, 11), RandomCloud(10, 12), 100);
 }
 
+// KNearestWithin is KNearest cut at the radius: the same points in the same order,
+// also where a lattice makes many distances equal.
+void ExpectKNearestWithinIsCutKNearest(const Points& points, const Points& queries, int k, float radius) {
+  const KdTree tree(points);
+  size_t cut_somewhere = 0;
+  for (Eigen::Index j = 0; j < queries.cols(); ++j) {
+    std::vector<Neighbor> expected = tree.KNearest(queries.col(j), k);
+    const size_t all = expected.size();
+    expected.erase(std::find_if(expected.begin(), expected.end(),
+                                [&](const Neighbor& n) { return n.squared_distance > radius * radius; }),
+                   expected.end());
+    cut_somewhere += expected.size() < all;
+    const std::vector<Neighbor> got = tree.KNearestWithin(queries.col(j), k, radius);
+    ASSERT_EQ(got.size(), expected.size()) << "query " << j;
+    for (size_t r = 0; r < got.size(); ++r) {
+      EXPECT_FLOAT_EQ(got[r].squared_distance, expected[r].squared_distance) << "query " << j << " rank " << r;
+      EXPECT_NEAR(TrueSquaredDistance(points, got[r].index, queries.col(j)), got[r].squared_distance, 1e-6f);
+    }
+  }
+  EXPECT_GT(cut_somewhere, 0u) << "the radius never cut: the test would not see a pruning error";
+}
+
+TEST(KdTree, KNearestWithinIsKNearestCutAtTheRadius) {
+  ExpectKNearestWithinIsCutKNearest(RandomCloud(3000, 21), RandomCloud(200, 22, 1.2), 96, 0.2f);
+  ExpectKNearestWithinIsCutKNearest(RandomCloud(3000, 21), RandomCloud(200, 22, 1.2), 8, 0.1f);
+  ExpectKNearestWithinIsCutKNearest(LatticeCloud(1500, 9), LatticeCloud(100, 10), 30, 0.5f);
+}
+
+TEST(KdTree, KNearestWithinZeroRadiusFindsOnlyCoincidentPoints) {
+  const Points points = RandomCloud(100, 23);
+  const KdTree tree(points);
+  const std::vector<Neighbor> got = tree.KNearestWithin(points.col(42), 5, 0.0f);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].index, 42);
+}
+
+TEST(KdTree, KNearestWithinRejectsBadArguments) {
+  const KdTree tree(RandomCloud(10, 24));
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(tree.KNearestWithin(Eigen::Vector3f::Zero(), 0, 0.5f), Error);
+  EXPECT_THROW(tree.KNearestWithin(Eigen::Vector3f::Zero(), 3, -0.1f), Error);
+  EXPECT_THROW(tree.KNearestWithin(Eigen::Vector3f::Zero(), 3, nan), Error);
+  EXPECT_THROW(tree.KNearestWithin(Eigen::Vector3f(nan, 0, 0), 3, 0.5f), Error);
+  EXPECT_THROW(KdTree().KNearestWithin(Eigen::Vector3f::Zero(), 3, 0.5f), Error);
+}
+
 TEST(KdTree, NearestAllMatchesNearestForAnyThreadCount) {
   const KdTree tree(RandomCloud(5000, 13));
   const Points queries = RandomCloud(2001, 14);

@@ -157,6 +157,62 @@ class KdTree::KNearestSearch {
   std::vector<Candidate> heap_;
 };
 
+// Exact fixed-radius search: every point within the radius, then the closest k of
+// them in KNearest's order. The radius prunes from the start, so a small ball in a
+// dense cloud costs a few leaves instead of growing a k-heap across them.
+class KdTree::RadiusSearch {
+ public:
+  RadiusSearch(const KdTree& tree, const Eigen::Vector3f& query, float squared_radius)
+      : tree_(tree), query_(query), squared_radius_(squared_radius) {}
+
+  std::vector<Neighbor> Run(size_t k) {
+    std::array<float, 3> offset = {0.0f, 0.0f, 0.0f};
+    Visit(0, 0.0f, offset);
+    auto closer = [](const Neighbor& a, const Neighbor& b) {  // (distance, slot), as KNearest
+      return a.squared_distance < b.squared_distance ||
+             (a.squared_distance == b.squared_distance && a.index < b.index);
+    };
+    if (found_.size() > k) {
+      std::nth_element(found_.begin(), found_.begin() + static_cast<std::ptrdiff_t>(k), found_.end(), closer);
+      found_.resize(k);
+    }
+    std::sort(found_.begin(), found_.end(), closer);
+    for (Neighbor& n : found_) n.index = tree_.order_[static_cast<size_t>(n.index)];
+    return std::move(found_);
+  }
+
+ private:
+  void Visit(int32_t node_index, float cell_distance, std::array<float, 3>& offset) {
+    const Node& node = tree_.nodes_[static_cast<size_t>(node_index)];
+    if (node.axis < 0) {
+      float d[kLeafSize];
+      const auto& b = tree_.bucket_points_;
+      LeafDistances(b.col(0).data(), b.col(1).data(), b.col(2).data(), node.left_or_begin,
+                    node.right_or_end, query_, d);
+      for (int32_t i = 0; i < node.right_or_end - node.left_or_begin; ++i)
+        if (d[i] <= squared_radius_) found_.push_back({node.left_or_begin + i, d[i]});  // slot for now
+      return;
+    }
+    const float diff = query_[node.axis] - node.split;
+    const int32_t near_child = diff < 0.0f ? node.left_or_begin : node.right_or_end;
+    const int32_t far_child = diff < 0.0f ? node.right_or_end : node.left_or_begin;
+    Visit(near_child, cell_distance, offset);
+    float& axis_offset = offset[static_cast<size_t>(node.axis)];
+    const float old_offset = axis_offset;
+    const float far_distance = cell_distance - old_offset * old_offset + diff * diff;
+    if (far_distance <= squared_radius_) {
+      axis_offset = diff;
+      Visit(far_child, far_distance, offset);
+      axis_offset = old_offset;
+    }
+  }
+
+  const KdTree& tree_;
+  const Eigen::Vector3f query_;
+  const float squared_radius_;
+  std::vector<Neighbor> found_;
+};
+
 // Builds the node array over a contiguous copy of the points (coordinates and
 // original index together), so partitioning never chases indices into points_.
 class KdTree::Builder {
@@ -289,6 +345,17 @@ std::vector<Neighbor> KdTree::KNearest(const Eigen::Vector3f& query, int k) cons
   CheckQuery(query);
   const auto count = static_cast<size_t>(std::min<Eigen::Index>(k, size()));
   return KNearestSearch(*this, query, count).Run();
+}
+
+std::vector<Neighbor> KdTree::KNearestWithin(const Eigen::Vector3f& query, int k, float radius) const {
+  if (k <= 0)
+    throw Error(ErrorCode::kInvalidArgument,
+                "KdTree::KNearestWithin: k must be positive, got " + std::to_string(k));
+  if (!(radius >= 0.0f) || !std::isfinite(radius))
+    throw Error(ErrorCode::kInvalidArgument,
+                "KdTree::KNearestWithin: radius must be finite and >= 0, got " + std::to_string(radius));
+  CheckQuery(query);
+  return RadiusSearch(*this, query, radius * radius).Run(static_cast<size_t>(k));
 }
 
 std::vector<Neighbor> KdTree::NearestAll(const Points& queries, int threads) const {

@@ -63,15 +63,11 @@ Eigen::MatrixXf LocalPairFeatures(const Points& points, int neighbors, float rad
   CheckInputs(points, neighbors, radius);
   const Eigen::Index n = points.cols();
   const KdTree tree(points);
-  const float r2 = radius * radius;
   std::vector<std::vector<Neighbor>> balls(static_cast<size_t>(n));
   std::vector<Surface> surfaces(static_cast<size_t>(n));
   ParallelFor(n, threads, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
     for (std::ptrdiff_t c = begin; c < end; ++c) {
-      std::vector<Neighbor> ball = tree.KNearest(points.col(c), kCandidatesPerNeighbor * neighbors);
-      ball.erase(std::find_if(ball.begin(), ball.end(),
-                              [&](const Neighbor& nb) { return nb.squared_distance > r2; }),
-                 ball.end());
+      std::vector<Neighbor> ball = tree.KNearestWithin(points.col(c), kCandidatesPerNeighbor * neighbors, radius);
       // The query point is its own nearest neighbour; with duplicates it may sort
       // after one, so put it first explicitly.
       const auto self = std::find_if(ball.begin(), ball.end(),

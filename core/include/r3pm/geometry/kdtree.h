@@ -7,7 +7,7 @@
 // of the pruning bound): ties between equidistant points may return any of them.
 // Errors: building on a non-finite point or on more than INT32_MAX points throws
 // kInvalidArgument; querying an empty tree throws kFailedPrecondition; a
-// non-finite query or k <= 0 throws kInvalidArgument.
+// non-finite query, k <= 0 or a negative or non-finite radius throws kInvalidArgument.
 
 #include <cstdint>
 #include <vector>
@@ -29,6 +29,9 @@ class KdTree {
   Neighbor Nearest(const Eigen::Vector3f& query) const;
   // The k nearest, closest first (fewer if the tree holds fewer).
   std::vector<Neighbor> KNearest(const Eigen::Vector3f& query, int k) const;
+  // The k nearest of those within `radius` (squared distance <= radius^2), closest
+  // first: KNearest(k) cut at the radius, found without a k-heap.
+  std::vector<Neighbor> KNearestWithin(const Eigen::Vector3f& query, int k, float radius) const;
   // Nearest neighbour of every column of `queries`, split over `threads`.
   std::vector<Neighbor> NearestAll(const Points& queries, int threads = 1) const;
 
@@ -47,6 +50,7 @@ class KdTree {
   class Builder;
   class NearestSearch;
   class KNearestSearch;
+  class RadiusSearch;
 
   void CheckQuery(const Eigen::Vector3f& query) const;
 
