@@ -132,6 +132,10 @@ int main(int argc, char** argv) {
   app.add_option("--fine-retry-below", fine_retry, "r3pm+gicp: retry GICP below this fitness (0: never)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  double fine_turn = RegistrationOptions{}.fine_retry_turn_deg;
+  app.add_option("--fine-retry-turn", fine_turn, "r3pm+gicp: degrees the retry turns its starts (0: shifts only)")
+      ->check(CLI::Range(0.0, 90.0))
+      ->capture_default_str();
   app.add_option("--json", json_path, "Write the JSON report here");
   app.add_option("--markdown", md_path, "Write the Markdown table here");
   app.add_option("--dump", dump_dir, "Write the first pair (source, target, r3pm+gicp result) as PLY here");
@@ -156,6 +160,7 @@ int main(int argc, char** argv) {
     settings.r3pm.iterations = iterations;
     settings.fpfh.max_iterations = fpfh_iterations;
     settings.r3pm.fine_retry_below_fitness = fine_retry;
+    settings.r3pm.fine_retry_turn_deg = fine_turn;
     ValidateOptions(settings.r3pm);
 
     std::vector<uint64_t> seed_list;

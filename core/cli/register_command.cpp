@@ -27,6 +27,7 @@ struct RegisterArgs {
   long points = 512, fine_points = 1024;
   double tolerance = 0;
   double fine_retry_below = RegistrationOptions{}.fine_retry_below_fitness;
+  double fine_retry_turn = RegistrationOptions{}.fine_retry_turn_deg;
   uint64_t seed = 0;
   bool json = false;
 };
@@ -103,6 +104,7 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
   options.fine_points = args.fine_points;
   options.seed = args.seed;
   options.fine_retry_below_fitness = args.fine_retry_below;
+  options.fine_retry_turn_deg = args.fine_retry_turn;
   options.threads = args.threads;
   if (args.tolerance > 0) options.tolerance = args.tolerance;
   else if (args.tolerance < 0) throw Error(ErrorCode::kInvalidArgument, "--tolerance must be positive");
@@ -161,6 +163,9 @@ Command AddRegisterCommand(CLI::App& app) {
                   "Inlier distance tau in scan units (default: 1% of the CAD bounding-box diagonal)");
   sub->add_option("--fine-retry-below", args->fine_retry_below,
                   "Retry GICP from shifted starts when its fitness is below this (0: never)")
+      ->capture_default_str();
+  sub->add_option("--fine-retry-turn", args->fine_retry_turn,
+                  "Degrees the retry also turns its starts about the CAD's principal axes (0: shifts only)")
       ->capture_default_str();
   sub->add_option("--seed", args->seed, "Subsampling seed")->capture_default_str();
   sub->add_option("--threads", args->threads, "Threads for this registration")->capture_default_str();

@@ -94,6 +94,8 @@ def case_bad_input():
         assert "magic" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", SCAN, "--iterations", "0", ok=False)
         assert "iterations" in p.stderr, p.stderr
+        p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-turn", "95", ok=False)
+        assert "fine_retry_turn_deg must be in [0, 90], got 95" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", os.path.join(d, "missing.ply"), ok=False)
         assert "missing.ply" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", SCAN, "--model", os.path.join(d, "none.r3w"), ok=False)

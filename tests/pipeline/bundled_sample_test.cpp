@@ -1,8 +1,14 @@
 // The demo's promise: the shipped model and pipeline register the bundled sample
 // scan onto its CAD part, and the fine stage's fitness retry is what gets a
-// one-sided scan of the bracket's 6 mm plates onto the right faces.
+// one-sided scan of the bracket's 6 mm plates onto the right faces, or out of a
+// start turned too far about one axis.
 
 #include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <limits>
+#include <numbers>
+#include <utility>
 
 #include "r3pm/common/error.h"
 #include "r3pm/io/cloud_io.h"
@@ -67,11 +73,47 @@ TEST_F(BundledSampleTest, FitnessRetryLeavesTheWrongFaceOfAPlate) {
   EXPECT_EQ(registrar.Register(scan, *cad_, options).fine_attempts, 1);
 }
 
+TEST_F(BundledSampleTest, FitnessRetryTurnsAStartThatIsOffAboutOneAxis) {
+  // Start GICP from the truth turned about a CAD axis through the CAD centroid, by
+  // more than GICP's basin: the shifted starts alone stay stuck, a turned one gets out.
+  const PointCloud scan = ReadPointCloud(samples_ + "angle_bracket_scan.ply");
+  const Eigen::Matrix4d truth = ReadTransform(samples_ + "angle_bracket_scan.pose.txt");
+  const Eigen::Vector3d centroid = cad_->evaluation_points.rowwise().mean().cast<double>();
+  const Registrar registrar(net_);
+  for (const auto& [axis, degrees] : {std::pair{0, 50.0}, std::pair{2, 60.0}}) {
+    Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
+    turn.topLeftCorner<3, 3>() =
+        Eigen::AngleAxisd(degrees * std::numbers::pi / 180.0, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+    turn.topRightCorner<3, 1>() = centroid - turn.topLeftCorner<3, 3>() * centroid;
+    RegistrationOptions options;
+    options.coarse = CoarseMethod::kNone;
+    options.initial_guess = turn * truth;
+    options.fine_retry_turn_deg = 0;
+    const RegistrationResult shifted = registrar.Register(scan, *cad_, options);
+    options.fine_retry_turn_deg = 20;
+    const RegistrationResult turned = registrar.Register(scan, *cad_, options);
+    EXPECT_LT(shifted.quality.fitness, 0.8) << "axis " << axis << ": the start must defeat the shifted starts";
+    // First run, six shifted probes (and the best one refined); then six turned more.
+    EXPECT_GE(shifted.fine_attempts, 7) << axis;
+    EXPECT_LE(shifted.fine_attempts, 8) << axis;
+    EXPECT_GE(turned.fine_attempts, 13) << axis;
+    EXPECT_GT(turned.quality.fitness, 0.95) << axis;
+    EXPECT_LT(RotationErrorDeg(truth.topLeftCorner<3, 3>(), turned.transform.topLeftCorner<3, 3>()), 1.0) << axis;
+  }
+}
+
 TEST_F(BundledSampleTest, RetryThresholdOutsideZeroOneIsRejected) {
   RegistrationOptions o;
   o.fine_retry_below_fitness = 1.5;
   EXPECT_THROW(ValidateOptions(o), Error);
   o.fine_retry_below_fitness = -0.1;
+  EXPECT_THROW(ValidateOptions(o), Error);
+  o = RegistrationOptions{};
+  o.fine_retry_turn_deg = 91;
+  EXPECT_THROW(ValidateOptions(o), Error);
+  o.fine_retry_turn_deg = -1;
+  EXPECT_THROW(ValidateOptions(o), Error);
+  o.fine_retry_turn_deg = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(ValidateOptions(o), Error);
 }
 

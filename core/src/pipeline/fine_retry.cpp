@@ -1,8 +1,11 @@
 #include "fine_retry.h"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <numbers>
 #include <optional>
+#include <vector>
 
 #include "r3pm/common/rigid.h"
 
@@ -19,43 +22,60 @@ double Fitness(const Points& source, const CadModel& cad, const Eigen::Matrix4f&
   return source.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(source.cols()) : 0.0;
 }
 
-// Principal axes of the CAD model (normalized frame): the normals of its plates and
-// the directions it is long in, whatever its orientation in its file.
-Eigen::Matrix3f PrincipalAxes(const Points& points) {
-  const Eigen::Vector3f mean = points.rowwise().mean();
-  const Points centred = points.colwise() - mean;
+// The retry's starts: the estimate shifted by +-step along each principal axis of
+// the CAD model (the normals of its plates, the directions it is long in: a scan on
+// the wrong face of a thin wall), then turned by +-turn about each axis through the
+// CAD centroid (a coarse estimate that is off about one axis by more than GICP's
+// basin). Principal axes, whatever the part's orientation in its file.
+std::vector<Eigen::Matrix4f> ProbeStarts(const Eigen::Matrix4f& estimate, const Points& cad_points, float step,
+                                         double turn_deg) {
+  const Eigen::Vector3f centroid = cad_points.rowwise().mean();
+  const Points centred = cad_points.colwise() - centroid;
   const Eigen::Matrix3f covariance = centred * centred.transpose();
-  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(covariance).eigenvectors();
+  const Eigen::Matrix3f axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(covariance).eigenvectors();
+  std::vector<Eigen::Matrix4f> starts;
+  for (int axis = 0; axis < 3; ++axis)
+    for (const float sign : {1.0f, -1.0f}) {
+      Eigen::Matrix4f start = estimate;
+      start.topRightCorner<3, 1>() += sign * step * axes.col(axis);
+      starts.push_back(start);
+    }
+  if (turn_deg <= 0) return starts;
+  const auto turn = static_cast<float>(turn_deg * std::numbers::pi / 180.0);
+  for (int axis = 0; axis < 3; ++axis)
+    for (const float sign : {1.0f, -1.0f}) {
+      Eigen::Matrix4f about_centroid = Eigen::Matrix4f::Identity();
+      about_centroid.topLeftCorner<3, 3>() = Eigen::AngleAxisf(sign * turn, axes.col(axis)).toRotationMatrix();
+      about_centroid.topRightCorner<3, 1>() = centroid - about_centroid.topLeftCorner<3, 3>() * centroid;
+      starts.push_back(about_centroid * estimate);
+    }
+  return starts;
 }
 
 }  // namespace
 
 FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate,
-                                const FineSettings& settings, double tau_cad, double retry_below) {
+                                const FineSettings& settings, double tau_cad, double retry_below,
+                                double turn_deg) {
   FineStageResult best;
   best.fine = RefineAlignment(source, *cad.fine_target, estimate, settings);
   if (retry_below <= 0) return best;
   best.fitness = Fitness(source, cad, best.fine.transform, tau_cad);
   if (best.fitness >= retry_below) return best;
-  // Short probes from the six shifted starts; only the best probe is refined fully,
-  // so a retry costs about three GICP runs, not seven.
-  const Eigen::Matrix3f axes = PrincipalAxes(cad.fine_points);
-  const float step = static_cast<float>(settings.max_correspondence_distance);
+  // Short probes from the shifted and turned starts; only the best probe is refined
+  // fully, so a retry costs a few GICP runs, not one per start.
+  const auto step = static_cast<float>(settings.max_correspondence_distance);
   FineSettings probe = settings;
   probe.max_iterations = std::max(5, settings.max_iterations / 3);
   std::optional<FineResult> best_probe;
   double best_probe_fitness = best.fitness;
-  for (int axis = 0; axis < 3; ++axis) {
-    for (const float sign : {1.0f, -1.0f}) {
-      Eigen::Matrix4f start = estimate;
-      start.topRightCorner<3, 1>() += sign * step * axes.col(axis);
-      FineResult run = RefineAlignment(source, *cad.fine_target, start, probe);
-      const double fitness = Fitness(source, cad, run.transform, tau_cad);
-      ++best.attempts;
-      if (fitness > best_probe_fitness) {
-        best_probe_fitness = fitness;
-        best_probe = run;
-      }
+  for (const Eigen::Matrix4f& start : ProbeStarts(estimate, cad.fine_points, step, turn_deg)) {
+    FineResult run = RefineAlignment(source, *cad.fine_target, start, probe);
+    const double fitness = Fitness(source, cad, run.transform, tau_cad);
+    ++best.attempts;
+    if (fitness > best_probe_fitness) {
+      best_probe_fitness = fitness;
+      best_probe = run;
     }
   }
   if (best_probe) {

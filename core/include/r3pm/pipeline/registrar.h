@@ -38,6 +38,11 @@ struct RegistrationOptions {
   // need it: a one-sided scan of a plate fits either face, and a coarse estimate
   // about one wall thickness off converges onto the wrong one. 0 disables.
   double fine_retry_below_fitness = 0.8;
+  // The retry also starts from the estimate turned by +-this many degrees about
+  // each principal axis: a coarse estimate off about one axis by more than GICP's
+  // basin. On r3pm-bench P2 (100 parts) it lifted success from 37 to 41 %, on
+  // P1-partial from 72.6 to 74.3 %. 0: shifted starts only. [0, 90].
+  double fine_retry_turn_deg = 20.0;
   std::optional<double> tolerance;     // tau in scan units; default 1 % of the CAD bbox diagonal
   uint64_t seed = 0;                   // subsampling seed: same seed + input -> same result
   // Factor converting scan coordinates into CAD units (1 = same unit).
