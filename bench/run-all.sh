@@ -29,7 +29,7 @@ else
   echo "run-all: $modelnet not present: P1 and P1-partial skipped" >&2
 fi
 for rot in 45 90 180; do
-  run "p2-$rot" --protocol p2 --data generated:2000000:25 --rotation "$rot" --dump "$out/pair-p2-$rot"  # own data: pictures may be published
+  run "p2-$rot" --protocol p2 --data generated:2000000:100 --rotation "$rot" --dump "$out/pair-p2-$rot"  # own data: pictures may be published
 done
 if [[ -d ../shared/data/stanford_bunny ]]; then
   run p3-bunny --protocol p3 --data bench/manifests/stanford_bunny.json --seeds 7
@@ -37,7 +37,7 @@ else
   echo "run-all: ../shared/data/stanford_bunny not present: P3 skipped" >&2
 fi
 for n in 256 1024; do  # the time-vs-points plot; 512 is the P2-45 run above
-  run "p2-45-n$n" --protocol p2 --data generated:2000000:25 --points "$n" --methods r3pm,r3pm+gicp
+  run "p2-45-n$n" --protocol p2 --data generated:2000000:100 --points "$n" --methods r3pm,r3pm+gicp
 done
 
 plots=bench/plots.py

@@ -40,8 +40,9 @@ struct RegistrationOptions {
   double fine_retry_below_fitness = 0.8;
   // The retry also starts from the estimate turned by +-this many degrees about
   // each principal axis: a coarse estimate off about one axis by more than GICP's
-  // basin. On r3pm-bench P2 (100 parts) it lifted success from 37 to 41 %, on
-  // P1-partial from 72.6 to 74.3 %. 0: shifted starts only. [0, 90].
+  // basin. Measured with r3pm-bench (r3pm+gicp, 0 against 20): P2 at 45 deg on 300
+  // parts 35.0 -> 37.3 %, P1-partial 72.6 -> 74.3 %; it costs six short GICP runs,
+  // and only on requests whose fit is already poor. 0: shifted starts only. [0, 90].
   double fine_retry_turn_deg = 20.0;
   std::optional<double> tolerance;     // tau in scan units; default 1 % of the CAD bbox diagonal
   uint64_t seed = 0;                   // subsampling seed: same seed + input -> same result
