@@ -22,11 +22,14 @@ double Fitness(const Points& source, const CadModel& cad, const Eigen::Matrix4f&
   return source.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(source.cols()) : 0.0;
 }
 
+constexpr size_t kShiftedStarts = 6;  // +-step along each of the 3 principal axes
+
 // The retry's starts: the estimate shifted by +-step along each principal axis of
 // the CAD model (the normals of its plates, the directions it is long in: a scan on
 // the wrong face of a thin wall), then turned by +-turn about each axis through the
 // CAD centroid (a coarse estimate that is off about one axis by more than GICP's
-// basin). Principal axes, whatever the part's orientation in its file.
+// basin). Principal axes, whatever the part's orientation in its file. The
+// kShiftedStarts shifted starts come first.
 std::vector<Eigen::Matrix4f> ProbeStarts(const Eigen::Matrix4f& estimate, const Points& cad_points, float step,
                                          double turn_deg) {
   const Eigen::Vector3f centroid = cad_points.rowwise().mean();
@@ -69,7 +72,12 @@ FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const
   probe.max_iterations = std::max(5, settings.max_iterations / 3);
   std::optional<FineResult> best_probe;
   double best_probe_fitness = best.fitness;
-  for (const Eigen::Matrix4f& start : ProbeStarts(estimate, cad.fine_points, step, turn_deg)) {
+  const std::vector<Eigen::Matrix4f> starts = ProbeStarts(estimate, cad.fine_points, step, turn_deg);
+  for (size_t i = 0; i < starts.size(); ++i) {
+    // Turned starts only when no shifted one fits: the wrong face of a plate, the
+    // common case, then costs no more than it did without them.
+    if (i == kShiftedStarts && best_probe_fitness >= retry_below) break;
+    const Eigen::Matrix4f& start = starts[i];
     FineResult run = RefineAlignment(source, *cad.fine_target, start, probe);
     const double fitness = Fitness(source, cad, run.transform, tau_cad);
     ++best.attempts;

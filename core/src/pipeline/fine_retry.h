@@ -14,9 +14,10 @@ struct FineStageResult {
 
 // Refines `estimate` (normalized source -> normalized CAD) and, when the result's
 // fitness at `tau_cad` (CAD units) is below `retry_below`, probes six shifted starts
-// and, when `turn_deg` > 0, six starts turned by +-turn_deg about the CAD's principal
-// axes, each with a third of the iterations; refines the best probe fully and keeps
-// whichever result fits best (ties: the first).
+// and, when `turn_deg` > 0 and no shifted probe reaches `retry_below`, six starts
+// turned by +-turn_deg about the CAD's principal axes, each with a third of the
+// iterations; refines the best probe fully and keeps whichever result fits best
+// (ties: the first).
 FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate,
                                 const FineSettings& settings, double tau_cad, double retry_below,
                                 double turn_deg);
