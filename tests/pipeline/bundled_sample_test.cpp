@@ -66,6 +66,8 @@ TEST_F(BundledSampleTest, FitnessRetryLeavesTheWrongFaceOfAPlate) {
   EXPECT_EQ(stuck.fine_attempts, 1);
   EXPECT_LT(stuck.quality.fitness, 0.8) << "the start must be a wrong-face minimum for this test to mean anything";
   EXPECT_GE(retried.fine_attempts, 7);  // six probes, then the best one refined
+  // A shifted probe fits, so the turned starts (on by default) are not probed.
+  EXPECT_LE(retried.fine_attempts, 8);
   EXPECT_GT(retried.quality.fitness, 0.95);
   EXPECT_LT(TranslationError(truth.topRightCorner<3, 1>(), retried.transform.topRightCorner<3, 1>()), 0.5);
   // A good first result is kept without retrying.
