@@ -32,49 +32,60 @@ inline void LeafDistances(const float* x, const float* y, const float* z, int32_
 
 }  // namespace
 
-// Exact single-nearest search. Far subtrees are pruned by the incremental
-// distance from the query to the node's cell (Arya & Mount), which is tighter
-// than the distance to the splitting plane alone.
+// Depth-first descent: the near child first, the far child only when
+// visit_far(its cell's squared distance) says it can still hold an answer. That
+// distance is kept incrementally from the query to the node's cell (Arya & Mount),
+// which is tighter than the distance to the splitting plane alone. `leaf` gets
+// each visited leaf's squared distances and its first bucket slot.
+template <typename Leaf, typename VisitFar>
+void KdTree::Descend(int32_t node_index, float cell_distance, std::array<float, 3>& offset,
+                     const Eigen::Vector3f& query, Leaf& leaf, VisitFar& visit_far) const {
+  const Node& node = nodes_[static_cast<size_t>(node_index)];
+  if (node.axis < 0) {
+    float d[kLeafSize];
+    LeafDistances(bucket_points_.col(0).data(), bucket_points_.col(1).data(), bucket_points_.col(2).data(),
+                  node.left_or_begin, node.right_or_end, query, d);
+    leaf(d, node.left_or_begin, node.right_or_end - node.left_or_begin);
+    return;
+  }
+  const float diff = query[node.axis] - node.split;
+  const int32_t near_child = diff < 0.0f ? node.left_or_begin : node.right_or_end;
+  const int32_t far_child = diff < 0.0f ? node.right_or_end : node.left_or_begin;
+  Descend(near_child, cell_distance, offset, query, leaf, visit_far);
+  float& axis_offset = offset[static_cast<size_t>(node.axis)];
+  const float old_offset = axis_offset;
+  const float far_distance = cell_distance - old_offset * old_offset + diff * diff;
+  if (visit_far(far_distance)) {
+    axis_offset = diff;
+    Descend(far_child, far_distance, offset, query, leaf, visit_far);
+    axis_offset = old_offset;
+  }
+}
+
+// Exact single-nearest search: a far cell is visited while it is closer than the best so far.
 class KdTree::NearestSearch {
  public:
   NearestSearch(const KdTree& tree, const Eigen::Vector3f& query) : tree_(tree), query_(query) {}
 
   Neighbor Run() {
-    std::array<float, 3> offset = {0.0f, 0.0f, 0.0f};
-    Visit(0, 0.0f, offset);
+    Visit();
     return {tree_.order_[static_cast<size_t>(best_slot_)], best_};
   }
 
  private:
-  void Visit(int32_t node_index, float cell_distance, std::array<float, 3>& offset) {
-    const Node& node = tree_.nodes_[static_cast<size_t>(node_index)];
-    if (node.axis < 0) {
-      float d[kLeafSize];
-      const auto& b = tree_.bucket_points_;
-      LeafDistances(b.col(0).data(), b.col(1).data(), b.col(2).data(), node.left_or_begin,
-                    node.right_or_end, query_, d);
-      const int32_t count = node.right_or_end - node.left_or_begin;
+  void Visit() {
+    std::array<float, 3> offset = {0.0f, 0.0f, 0.0f};
+    auto leaf = [this](const float* d, int32_t begin, int32_t count) {
       int32_t closest = 0;
       for (int32_t i = 1; i < count; ++i)
         if (d[i] < d[closest]) closest = i;
       if (d[closest] < best_) {
         best_ = d[closest];
-        best_slot_ = node.left_or_begin + closest;
+        best_slot_ = begin + closest;
       }
-      return;
-    }
-    const float diff = query_[node.axis] - node.split;
-    const int32_t near_child = diff < 0.0f ? node.left_or_begin : node.right_or_end;
-    const int32_t far_child = diff < 0.0f ? node.right_or_end : node.left_or_begin;
-    Visit(near_child, cell_distance, offset);
-    float& axis_offset = offset[static_cast<size_t>(node.axis)];
-    const float old_offset = axis_offset;
-    const float far_distance = cell_distance - old_offset * old_offset + diff * diff;
-    if (far_distance < best_) {
-      axis_offset = diff;
-      Visit(far_child, far_distance, offset);
-      axis_offset = old_offset;
-    }
+    };
+    auto visit_far = [this](float cell_distance) { return cell_distance < best_; };
+    tree_.Descend(0, 0.0f, offset, query_, leaf, visit_far);
   }
 
   const KdTree& tree_;
@@ -93,8 +104,7 @@ class KdTree::KNearestSearch {
   }
 
   std::vector<Neighbor> Run() {
-    std::array<float, 3> offset = {0.0f, 0.0f, 0.0f};
-    Visit(0, 0.0f, offset);
+    Visit();
     std::sort_heap(heap_.begin(), heap_.end(), Closer);
     std::vector<Neighbor> result;
     result.reserve(heap_.size());
@@ -117,15 +127,11 @@ class KdTree::KNearestSearch {
                              : heap_.front().squared_distance;
   }
 
-  void Visit(int32_t node_index, float cell_distance, std::array<float, 3>& offset) {
-    const Node& node = tree_.nodes_[static_cast<size_t>(node_index)];
-    if (node.axis < 0) {
-      float d[kLeafSize];
-      const auto& b = tree_.bucket_points_;
-      LeafDistances(b.col(0).data(), b.col(1).data(), b.col(2).data(), node.left_or_begin,
-                    node.right_or_end, query_, d);
-      for (int32_t i = 0; i < node.right_or_end - node.left_or_begin; ++i) {
-        const Candidate c = {d[i], node.left_or_begin + i};
+  void Visit() {
+    std::array<float, 3> offset = {0.0f, 0.0f, 0.0f};
+    auto leaf = [this](const float* d, int32_t begin, int32_t count) {
+      for (int32_t i = 0; i < count; ++i) {
+        const Candidate c = {d[i], begin + i};
         if (heap_.size() < k_) {
           heap_.push_back(c);
           std::push_heap(heap_.begin(), heap_.end(), Closer);
@@ -135,20 +141,9 @@ class KdTree::KNearestSearch {
           std::push_heap(heap_.begin(), heap_.end(), Closer);
         }
       }
-      return;
-    }
-    const float diff = query_[node.axis] - node.split;
-    const int32_t near_child = diff < 0.0f ? node.left_or_begin : node.right_or_end;
-    const int32_t far_child = diff < 0.0f ? node.right_or_end : node.left_or_begin;
-    Visit(near_child, cell_distance, offset);
-    float& axis_offset = offset[static_cast<size_t>(node.axis)];
-    const float old_offset = axis_offset;
-    const float far_distance = cell_distance - old_offset * old_offset + diff * diff;
-    if (far_distance < Radius()) {
-      axis_offset = diff;
-      Visit(far_child, far_distance, offset);
-      axis_offset = old_offset;
-    }
+    };
+    auto visit_far = [this](float cell_distance) { return cell_distance < Radius(); };
+    tree_.Descend(0, 0.0f, offset, query_, leaf, visit_far);
   }
 
   const KdTree& tree_;
@@ -166,8 +161,7 @@ class KdTree::RadiusSearch {
       : tree_(tree), query_(query), squared_radius_(squared_radius) {}
 
   std::vector<Neighbor> Run(size_t k) {
-    std::array<float, 3> offset = {0.0f, 0.0f, 0.0f};
-    Visit(0, 0.0f, offset);
+    Visit();
     auto closer = [](const Neighbor& a, const Neighbor& b) {  // (distance, slot), as KNearest
       return a.squared_distance < b.squared_distance ||
              (a.squared_distance == b.squared_distance && a.index < b.index);
@@ -182,29 +176,14 @@ class KdTree::RadiusSearch {
   }
 
  private:
-  void Visit(int32_t node_index, float cell_distance, std::array<float, 3>& offset) {
-    const Node& node = tree_.nodes_[static_cast<size_t>(node_index)];
-    if (node.axis < 0) {
-      float d[kLeafSize];
-      const auto& b = tree_.bucket_points_;
-      LeafDistances(b.col(0).data(), b.col(1).data(), b.col(2).data(), node.left_or_begin,
-                    node.right_or_end, query_, d);
-      for (int32_t i = 0; i < node.right_or_end - node.left_or_begin; ++i)
-        if (d[i] <= squared_radius_) found_.push_back({node.left_or_begin + i, d[i]});  // slot for now
-      return;
-    }
-    const float diff = query_[node.axis] - node.split;
-    const int32_t near_child = diff < 0.0f ? node.left_or_begin : node.right_or_end;
-    const int32_t far_child = diff < 0.0f ? node.right_or_end : node.left_or_begin;
-    Visit(near_child, cell_distance, offset);
-    float& axis_offset = offset[static_cast<size_t>(node.axis)];
-    const float old_offset = axis_offset;
-    const float far_distance = cell_distance - old_offset * old_offset + diff * diff;
-    if (far_distance <= squared_radius_) {
-      axis_offset = diff;
-      Visit(far_child, far_distance, offset);
-      axis_offset = old_offset;
-    }
+  void Visit() {
+    std::array<float, 3> offset = {0.0f, 0.0f, 0.0f};
+    auto leaf = [this](const float* d, int32_t begin, int32_t count) {
+      for (int32_t i = 0; i < count; ++i)
+        if (d[i] <= squared_radius_) found_.push_back({begin + i, d[i]});  // slot for now
+    };
+    auto visit_far = [this](float cell_distance) { return cell_distance <= squared_radius_; };
+    tree_.Descend(0, 0.0f, offset, query_, leaf, visit_far);
   }
 
   const KdTree& tree_;

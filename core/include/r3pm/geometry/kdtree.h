@@ -9,6 +9,7 @@
 // kInvalidArgument; querying an empty tree throws kFailedPrecondition; a
 // non-finite query, k <= 0 or a negative or non-finite radius throws kInvalidArgument.
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -53,6 +54,10 @@ class KdTree {
   class RadiusSearch;
 
   void CheckQuery(const Eigen::Vector3f& query) const;
+  // The depth-first descent all searches share (defined in kdtree.cpp).
+  template <typename Leaf, typename VisitFar>
+  void Descend(int32_t node_index, float cell_distance, std::array<float, 3>& offset, const Eigen::Vector3f& query,
+               Leaf& leaf, VisitFar& visit_far) const;
 
   Points points_;
   std::vector<Eigen::Index> order_;  // point indices, permuted into leaf buckets
