@@ -39,17 +39,26 @@ struct BenchPair {
   // Turned parts: the symmetry axis in the target frame. Any rotation about it is
   // correct, so rotation is scored by the direction of the axis alone.
   std::optional<Eigen::Vector3d> symmetry_axis;
+  // The point whose error is RTE under kCadCentroid (target frame); the target's
+  // centroid when unset. A turned part's must lie on its axis.
+  std::optional<Eigen::Vector3d> centre;
 };
 
 struct ProtocolRequest {
   PairSettings settings;
   std::vector<uint64_t> seeds;  // one pass over the shapes per seed
   int limit = -1;               // shapes per seed (-1: all)
+  // Score against every pose the shape's verified self-symmetries make equally
+  // valid (FindSelfSymmetries on its dense surface), not the generated one alone.
+  bool part_symmetries = true;
+  int threads = 1;  // for the symmetry search
 };
 
 // Pairs of P1 / P1-partial / P2 over `pool`: for seed s and shape i the pair is
 // MakePair(shape i, settings, PairSeed(s, i)), so a pair is reproducible from
-// (seed, shape) alone, bit for bit, whatever --limit is.
+// (seed, shape) alone, bit for bit, whatever --limit is. With part_symmetries,
+// pair.ground_truth holds S * T for every self-symmetry S of the shape (and a
+// turned shape is scored by its axis, its RTE at its centroid).
 std::vector<BenchPair> MakeProtocolPairs(const ShapePool& pool, const ProtocolRequest& request);
 uint64_t PairSeed(uint64_t seed, size_t shape_index);
 

@@ -49,7 +49,8 @@ bool ParseGenerated(const std::string& data, uint64_t* first, int* count) {
 }
 
 std::vector<BenchPair> BuildPairs(const std::string& protocol, const std::string& data, const std::string& classes,
-                                  const std::vector<uint64_t>& seeds, int limit, double rotation, int threads) {
+                                  const std::vector<uint64_t>& seeds, int limit, double rotation, int threads,
+                                  bool part_symmetries) {
   if (protocol == "p3") {
     P3Settings p3;
     p3.max_rotation_deg = rotation;
@@ -59,6 +60,8 @@ std::vector<BenchPair> BuildPairs(const std::string& protocol, const std::string
   request.settings = ProtocolSettings(PairProtocolFromString(protocol), rotation);
   request.seeds = seeds;
   request.limit = limit;
+  request.part_symmetries = part_symmetries;
+  request.threads = threads;
   ShapePoolSettings pool_settings;
   pool_settings.threads = threads;
   ShapePool pool(pool_settings);
@@ -136,6 +139,10 @@ int main(int argc, char** argv) {
   app.add_option("--fine-retry-turn", fine_turn, "r3pm+gicp: degrees the retry turns its starts (0: shifts only)")
       ->check(CLI::Range(0.0, 90.0))
       ->capture_default_str();
+  bool generated_pose_only = false;
+  app.add_flag("--generated-pose-only", generated_pose_only,
+               "p1/p1-partial/p2: do not look for the parts' self-symmetries; success is then against the generated "
+               "pose alone");
   app.add_option("--json", json_path, "Write the JSON report here");
   app.add_option("--markdown", md_path, "Write the Markdown table here");
   app.add_option("--dump", dump_dir, "Write the first pair (source, target, r3pm+gicp result) as PLY here");
@@ -166,7 +173,7 @@ int main(int argc, char** argv) {
     std::vector<uint64_t> seed_list;
     for (int s = 1; s <= seeds; ++s) seed_list.push_back(static_cast<uint64_t>(s));
     const auto start = std::chrono::steady_clock::now();
-    const std::vector<BenchPair> pairs = BuildPairs(protocol, data, classes, seed_list, limit, rotation, threads);
+    const std::vector<BenchPair> pairs = BuildPairs(protocol, data, classes, seed_list, limit, rotation, threads, !generated_pose_only);
     std::cerr << "r3pm-bench: " << pairs.size() << " " << protocol << " pairs, methods " << methods_text << "\n";
 
     std::vector<PairScore> scores;
@@ -175,10 +182,10 @@ int main(int argc, char** argv) {
     for (size_t i = 0; i < pairs.size(); ++i) {
       const BenchPair& pair = pairs[i];
       const PreparedTarget target = PrepareTarget(pair, ordered, loaded.net.get(), settings);
-      const double gt_chamfer = GroundTruthChamfer(pair, target.tree);
+      const TruthFit truth = GroundTruthFit(pair, target.tree);
       for (Method m : ordered) {
         const MethodRun run = RunMethod(m, pair, target, registrar, settings, workspace, PairSeed(0, i));
-        scores.push_back(ScorePair(pair, target.tree, gt_chamfer, run, m));
+        scores.push_back(ScorePair(pair, target.tree, truth, run, m));
         if (i == 0 && m == Method::kR3pmGicp && !dump_dir.empty()) DumpPair(dump_dir, pair, run.transform);
       }
       const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - bench_start).count();
@@ -207,6 +214,9 @@ int main(int argc, char** argv) {
     info.network_points = static_cast<long>(points);
     info.max_rotation_deg = rotation;
     info.command = CommandLine(argc, argv);
+    info.symmetric_pairs = static_cast<int>(std::count_if(pairs.begin(), pairs.end(), [](const BenchPair& p) {
+      return p.ground_truth.size() > 1 || p.symmetry_axis.has_value();
+    }));
     info.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const std::string markdown = ToMarkdown(info, reports);
     std::cout << markdown;

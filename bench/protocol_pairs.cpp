@@ -2,7 +2,10 @@
 
 #include "bench/bench_pair.h"
 #include "r3pm/common/error.h"
+#include "r3pm/common/parallel.h"
 #include "r3pm/common/random.h"
+#include "r3pm/geometry/preprocess.h"
+#include "r3pm/geometry/self_symmetry.h"
 
 namespace r3pm::bench {
 
@@ -25,6 +28,13 @@ std::vector<BenchPair> MakeProtocolPairs(const ShapePool& pool, const ProtocolRe
   if (request.settings.protocol == PairProtocol::kP2)
     for (size_t i = 0; i < shapes; ++i)
       if (!pool.shapes()[i].mesh.empty()) meshes[i] = std::make_shared<const TriangleMesh>(pool.shapes()[i].mesh);
+  // Once per shape: every seed's pair of it shares the same symmetries.
+  std::vector<SelfSymmetry> symmetries(shapes);
+  if (request.part_symmetries)
+    ParallelFor(static_cast<std::ptrdiff_t>(shapes), request.threads, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+      for (std::ptrdiff_t i = begin; i < end; ++i)
+        symmetries[static_cast<size_t>(i)] = FindSelfSymmetries(pool.shapes()[static_cast<size_t>(i)].surface);
+    });
   for (size_t s = 0; s < request.seeds.size(); ++s) {
     for (size_t i = 0; i < shapes; ++i) {
       const PoolShape& shape = pool.shapes()[i];
@@ -36,6 +46,17 @@ std::vector<BenchPair> MakeProtocolPairs(const ShapePool& pool, const ProtocolRe
       b.source = std::move(pair.source);
       b.target = std::move(pair.target);
       b.ground_truth = {pair.source_to_target};
+      if (request.part_symmetries) {
+        const SelfSymmetry& symmetry = symmetries[i];
+        b.ground_truth.clear();
+        for (const Eigen::Matrix4d& self_map : symmetry.transforms)
+          b.ground_truth.push_back(self_map * pair.source_to_target);
+        if (symmetry.revolution_axis) {
+          b.symmetry_axis = symmetry.revolution_axis;
+          b.centring = Centring::kCadCentroid;
+          b.centre = Centroid(shape.surface).cast<double>();
+        }
+      }
       b.initial_rotation_deg = pair.rotation_deg;
       b.cad_mesh = meshes[i];  // P2's target is a sample of this mesh, in the same frame
       pairs.push_back(std::move(b));

@@ -33,6 +33,7 @@ nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodRepor
                       {"network_points", info.network_points},
                       {"wall_s", info.wall_s},
                       {"command", info.command},
+                      {"symmetric_pairs", info.symmetric_pairs},
                       {"std_over", info.seeds >= 2 ? "seeds" : "pairs"}};
   Json& out = j["methods"] = Json::object();
   for (const auto& [name, m] : methods) {
@@ -50,6 +51,7 @@ nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodRepor
                  {"rmse_undefined_pairs_tight", m.rmse_undefined_tight},
                  {"success_rate", m.success_rate},
                  {"symmetric_success_rate", m.symmetric_success_rate},
+                 {"generated_pose_success_rate", m.generated_pose_success_rate},
                  {"time_ms_median", m.time_ms_median},
                  {"time_ms_p90", m.time_ms_p90},
                  {"stage_ms", m.stage_ms},
@@ -66,8 +68,10 @@ nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodRepor
                         {"rte", s.rte},
                         {"chamfer", s.chamfer},
                         {"fitness_tight", s.fitness_tight},
+                        {"truth_fitness_tight", s.truth_fitness_tight},
                         {"success", s.success},
                         {"symmetric_success", s.symmetric_success},
+                        {"generated_pose_success", s.generated_pose_success},
                         {"time_ms", s.time_ms}});
     if (!s.error.empty()) per_pair.back()["error"] = s.error;
   }
@@ -78,10 +82,12 @@ std::string ToMarkdown(const RunInfo& info, const std::vector<MethodReport>& met
   std::ostringstream md;
   md << "Protocol **" << info.protocol << "**, " << info.pairs << " pairs (" << info.seeds << " seed"
      << (info.seeds == 1 ? "" : "s") << "), rotations up to " << info.max_rotation_deg << "°, data `" << info.data
-     << "`, model `" << info.model_version << "`, " << info.threads << " thread(s).\n\n";
+     << "`, model `" << info.model_version << "`, " << info.threads << " thread(s); " << info.symmetric_pairs
+     << " pair(s) of parts with verified self-symmetries, scored against each valid pose.\n\n";
   md << "| method | RRE ° mean ± std | RRE ° median | RTE mean ± std | Chamfer | fitness / RMSE (τ 0.5) | "
-        "fitness / RMSE (tight τ) | success | sym. success | time ms median / p90 | stages (median ms) |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "fitness / RMSE (tight τ) | success | success, generated pose only | sym. success | time ms median / p90 | "
+        "stages (median ms) |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& [name, m] : methods) {
     std::string stages;
     for (const auto& [stage, ms] : m.stage_ms) stages += (stages.empty() ? "" : ", ") + stage + " " + Fixed(ms, 1);
@@ -89,10 +95,13 @@ std::string ToMarkdown(const RunInfo& info, const std::vector<MethodReport>& met
        << Fixed(m.rre_median, 2) << " | " << Fixed(m.rte_mean, 3) << " ± " << Fixed(m.rte_std, 3) << " | "
        << Fixed(m.chamfer_mean, 4) << " | " << Fixed(m.fitness_loose, 3) << " / " << Fixed(m.inlier_rmse_loose, 4)
        << " | " << Fixed(m.fitness_tight, 3) << " / " << Fixed(m.inlier_rmse_tight, 4) << " | "
-       << Fixed(100 * m.success_rate, 1) << " % | " << Fixed(100 * m.symmetric_success_rate, 1) << " % | "
+       << Fixed(100 * m.success_rate, 1) << " % | " << Fixed(100 * m.generated_pose_success_rate, 1) << " % | "
+       << Fixed(100 * m.symmetric_success_rate, 1) << " % | "
        << Fixed(m.time_ms_median, 1) << " / " << Fixed(m.time_ms_p90, 1) << " | " << stages << " |\n";
   }
-  md << "\nSuccess: RRE < 5° and RTE < 0.05 (unit-sphere units) against the closest valid pose. "
+  md << "\nSuccess: RRE < 5° and RTE < 0.05 (unit-sphere units) against the closest valid pose: the generated "
+        "one, and those the part's verified self-symmetries make identical (a turned part by its axis). "
+        "Success, generated pose only: against the generated pose alone, as if no part were symmetric. "
         "Symmetric success: Chamfer under the estimate ≤ 1.1 × Chamfer under the ground truth + 0.005; it is "
         "generous on partial data, where wrong poses can fit better than the true one. RRE alone misleads on "
         "symmetric shapes: a rotation about a symmetry axis is a correct registration with a large RRE. "

@@ -16,6 +16,7 @@ struct RunInfo {
   long network_points = 512;  // N of r3pm
   double max_rotation_deg = 45;
   double wall_s = 0;
+  int symmetric_pairs = 0;  // pairs scored against more than one valid pose (or an axis)
 };
 
 struct MethodReport {

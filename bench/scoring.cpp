@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <utility>
 
 #include "r3pm/common/rigid.h"
 #include "r3pm/geometry/preprocess.h"
@@ -52,12 +53,14 @@ double SeedStd(const std::vector<PairScore>& scores, int seeds, double PairScore
 
 }  // namespace
 
-double GroundTruthChamfer(const BenchPair& pair, const KdTree& target_tree) {
+TruthFit GroundTruthFit(const BenchPair& pair, const KdTree& target_tree) {
   const Points aligned = TransformPoints(pair.ground_truth.front(), pair.source);
-  return EvaluateAlignment(aligned, pair.target, target_tree, kLooseTau).chamfer;
+  return {EvaluateAlignment(aligned, pair.target, target_tree, kLooseTau).chamfer,
+          EvaluateAlignment(aligned, pair.target, target_tree, kTightTauFraction * BoundingBoxDiagonal(pair.target))
+              .fitness};
 }
 
-PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, double gt_chamfer, const MethodRun& run,
+PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, const TruthFit& truth, const MethodRun& run,
                     Method method) {
   PairScore s;
   s.pair = pair.name;
@@ -69,23 +72,25 @@ PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, double gt_
   s.error = run.error;
 
   const Eigen::Matrix4d& est = run.transform;
-  const Eigen::Vector3d cad_centroid = Centroid(pair.target).cast<double>();
-  bool first = true;
-  for (const Eigen::Matrix4d& gt : pair.ground_truth) {
+  const Eigen::Vector3d centre = pair.centre ? *pair.centre : Centroid(pair.target).cast<double>();
+  const auto pose_error = [&](const Eigen::Matrix4d& gt, bool by_axis) {
     const Eigen::Matrix3d r_gt = gt.topLeftCorner<3, 3>(), r_est = est.topLeftCorner<3, 3>();
     // A turned part is right whenever its axis is: compare the axis seen from the source.
-    const double rre = pair.symmetry_axis ? AngleDeg(r_gt.transpose() * *pair.symmetry_axis,
-                                                     r_est.transpose() * *pair.symmetry_axis)
-                                          : RotationErrorDeg(r_gt, r_est);
-    const double rte =
-        pair.centring == Centring::kCadCentroid
-            ? (InverseRigid(gt).topLeftCorner<3, 3>() * cad_centroid + InverseRigid(gt).topRightCorner<3, 1>() -
-               InverseRigid(est).topLeftCorner<3, 3>() * cad_centroid - InverseRigid(est).topRightCorner<3, 1>())
-                  .norm()
-            : TranslationError(gt.topRightCorner<3, 1>(), est.topRightCorner<3, 1>());
+    const double rre = by_axis ? AngleDeg(r_gt.transpose() * *pair.symmetry_axis, r_est.transpose() * *pair.symmetry_axis)
+                               : RotationErrorDeg(r_gt, r_est);
+    const double rte = pair.centring == Centring::kCadCentroid
+                           ? (TransformPoint(InverseRigid(gt), centre) - TransformPoint(InverseRigid(est), centre)).norm()
+                           : TranslationError(gt.topRightCorner<3, 1>(), est.topRightCorner<3, 1>());
+    return std::pair{rre, rte};
+  };
+  bool first = true;
+  for (const Eigen::Matrix4d& gt : pair.ground_truth) {
+    const auto [rre, rte] = pose_error(gt, pair.symmetry_axis.has_value());
     if (first || rre < s.rre) s.rre = rre, s.rte = rte;
     first = false;
   }
+  const auto [generated_rre, generated_rte] = pose_error(pair.ground_truth.front(), false);
+  s.generated_pose_success = run.error.empty() && generated_rre < kSuccessRreDeg && generated_rte < kSuccessRte;
   const Points aligned = TransformPoints(est, pair.source);
   const AlignmentQuality loose = EvaluateAlignment(aligned, pair.target, target_tree, kLooseTau);
   const AlignmentQuality tight =
@@ -96,7 +101,8 @@ PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, double gt_
   s.fitness_tight = tight.fitness;
   s.inlier_rmse_tight = tight.inlier_rmse;
   s.success = run.error.empty() && s.rre < kSuccessRreDeg && s.rte < kSuccessRte;
-  s.symmetric_success = run.error.empty() && s.chamfer <= 1.1 * gt_chamfer + 0.005;
+  s.symmetric_success = run.error.empty() && s.chamfer <= 1.1 * truth.chamfer + 0.005;
+  s.truth_fitness_tight = truth.fitness_tight;
   return s;
 }
 
@@ -106,7 +112,7 @@ MethodSummary Summarize(const std::vector<PairScore>& scores, int seeds) {
   if (scores.empty()) return m;
   std::vector<double> rre, rte, chamfer, fl, ft, rl, rt, time;
   std::map<std::string, std::vector<double>> stages;
-  int ok = 0, sym_ok = 0;
+  int ok = 0, sym_ok = 0, generated_ok = 0;
   for (const auto& s : scores) {
     rre.push_back(s.rre);
     rte.push_back(s.rte);
@@ -121,6 +127,7 @@ MethodSummary Summarize(const std::vector<PairScore>& scores, int seeds) {
     for (const auto& st : s.stages) stages[st.stage].push_back(st.ms);
     ok += s.success;
     sym_ok += s.symmetric_success;
+    generated_ok += s.generated_pose_success;
     m.errors += !s.error.empty();
   }
   m.rre_mean = Mean(rre);
@@ -135,6 +142,7 @@ MethodSummary Summarize(const std::vector<PairScore>& scores, int seeds) {
   if (!rt.empty()) m.inlier_rmse_tight = Mean(rt);
   m.success_rate = static_cast<double>(ok) / static_cast<double>(scores.size());
   m.symmetric_success_rate = static_cast<double>(sym_ok) / static_cast<double>(scores.size());
+  m.generated_pose_success_rate = static_cast<double>(generated_ok) / static_cast<double>(scores.size());
   m.time_ms_median = Percentile(time, 50);
   m.time_ms_p90 = Percentile(time, 90);
   for (const auto& [stage, v] : stages) m.stage_ms[stage] = Percentile(v, 50);

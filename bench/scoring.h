@@ -28,16 +28,26 @@ struct PairScore {
   std::optional<double> inlier_rmse_loose, inlier_rmse_tight;  // empty: no inliers
   bool success = false;            // RRE < 5 deg and RTE < 0.05
   bool symmetric_success = false;  // Chamfer <= 1.1 x Chamfer(ground truth) + 0.005
+  // Success against the generated pose alone (the first ground truth, full
+  // rotation), as if the part had no symmetry: the figure before valid poses were listed.
+  bool generated_pose_success = false;
+  double truth_fitness_tight = 0;  // fitness (tight tau) under the ground truth, for comparison
   double time_ms = 0;
   std::vector<StageTime> stages;
   std::string error;
 };
 
-// Chamfer of the pair under its first ground-truth pose (the reference of the
-// symmetry-robust success), computed once per pair.
-double GroundTruthChamfer(const BenchPair& pair, const KdTree& target_tree);
+// How well the scan fits under its first ground-truth pose, computed once per
+// pair: the Chamfer is the reference of the symmetry-robust success; the
+// fitness tells a failure the data could have avoided (the estimate fits worse
+// than the truth) from an ambiguity (it fits as well or better).
+struct TruthFit {
+  double chamfer = 0;
+  double fitness_tight = 0;
+};
+TruthFit GroundTruthFit(const BenchPair& pair, const KdTree& target_tree);
 
-PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, double gt_chamfer, const MethodRun& run,
+PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, const TruthFit& truth, const MethodRun& run,
                     Method method);
 
 struct MethodSummary {
@@ -46,7 +56,7 @@ struct MethodSummary {
   double fitness_loose = 0, fitness_tight = 0;
   std::optional<double> inlier_rmse_loose, inlier_rmse_tight;  // over pairs that have inliers
   int rmse_undefined_loose = 0, rmse_undefined_tight = 0;      // pairs without any inlier
-  double success_rate = 0, symmetric_success_rate = 0;
+  double success_rate = 0, symmetric_success_rate = 0, generated_pose_success_rate = 0;
   double time_ms_median = 0, time_ms_p90 = 0;
   std::map<std::string, double> stage_ms;  // median per stage
 };

@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <fstream>
+#include <numbers>
 
 #include "bench/bench_pair.h"
 #include "bench/methods.h"
@@ -13,7 +14,10 @@
 #include "r3pm/common/error.h"
 #include "r3pm/common/rigid.h"
 #include "r3pm/geometry/kdtree.h"
+#include "r3pm/geometry/sampling.h"
 #include "r3pm/io/cloud_io.h"
+#include "r3pm/synth/marching_tetrahedra.h"
+#include "r3pm/synth/sdf_primitives.h"
 #include "r3pm/pipeline/model_loading.h"
 #include "support/temp_dir.h"
 
@@ -72,6 +76,80 @@ TEST(BenchProtocols, SizesFollowArchitecture) {
   EXPECT_LE(partial[0].initial_rotation_deg, 45.0 * std::sqrt(3.0));
 }
 
+PoolShape SolidShape(const std::string& name, const Solid& solid) {
+  PoolShape s;
+  s.name = name;
+  s.category = "test";
+  s.mesh = MeshSolid(solid, 64);
+  s.surface = SampleSurfaceUniform(s.mesh, 4096, 0).points;
+  return s;
+}
+
+Eigen::Matrix4d TurnAbout(const Eigen::Vector3d& axis, double deg, const Eigen::Vector3d& centre) {
+  Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
+  t.topLeftCorner<3, 3>() = Eigen::AngleAxisd(deg * std::numbers::pi / 180.0, axis.normalized()).toRotationMatrix();
+  t.topRightCorner<3, 1>() = centre - t.topLeftCorner<3, 3>() * centre;
+  return t;
+}
+
+PairScore ScoreEstimate(const BenchPair& pair, const Eigen::Matrix4d& estimate) {
+  const KdTree tree(pair.target);
+  MethodRun run;
+  run.transform = estimate;
+  return ScorePair(pair, tree, GroundTruthFit(pair, tree), run, Method::kR3pmGicp);
+}
+
+TEST(BenchProtocols, SymmetricPartIsScoredAgainstEveryValidPose) {
+  // A 1.0 x 0.6 x 0.3 box: the half turns about its three axes map it onto itself.
+  ShapePool pool;
+  pool.Add(SolidShape("box", Box(Eigen::AlignedBox3d(Eigen::Vector3d(-0.5, -0.3, -0.15),
+                                                     Eigen::Vector3d(0.5, 0.3, 0.15)))));
+  for (PairProtocol p : {PairProtocol::kP1, PairProtocol::kP2}) {
+    const BenchPair pair = MakeProtocolPairs(pool, Request(p, {1})).front();
+    ASSERT_EQ(pair.ground_truth.size(), 4u) << ToString(p);
+    EXPECT_FALSE(pair.symmetry_axis);
+    // The box turned end for end about its short axis: right, though not the generated pose.
+    const Eigen::Matrix4d flipped = TurnAbout(Eigen::Vector3d::UnitZ(), 180.0, Eigen::Vector3d::Zero()) *
+                                    pair.ground_truth.front();
+    const PairScore s = ScoreEstimate(pair, flipped);
+    EXPECT_TRUE(s.success) << ToString(p) << " RRE " << s.rre << " RTE " << s.rte;
+    EXPECT_LT(s.rre, 1.5);
+    EXPECT_FALSE(s.generated_pose_success);
+    // A quarter turn about its long axis is no symmetry: a failure either way.
+    const PairScore wrong =
+        ScoreEstimate(pair, TurnAbout(Eigen::Vector3d::UnitX(), 90.0, Eigen::Vector3d::Zero()) * pair.ground_truth.front());
+    EXPECT_FALSE(wrong.success);
+    EXPECT_NEAR(wrong.rre, 90.0, 1.5);
+    // Without the symmetry search only the generated pose counts.
+    ProtocolRequest plain = Request(p, {1});
+    plain.part_symmetries = false;
+    const BenchPair generated_only = MakeProtocolPairs(pool, plain).front();
+    ASSERT_EQ(generated_only.ground_truth.size(), 1u);
+    EXPECT_FALSE(ScoreEstimate(generated_only, flipped).success);
+    EXPECT_TRUE(ScoreEstimate(generated_only, generated_only.ground_truth.front()).success);
+  }
+}
+
+TEST(BenchProtocols, TurnedPartIsScoredByItsAxisAtItsCentroid) {
+  // A round bar off the origin: a turn about its own axis is right, one about a
+  // parallel axis through the origin moves it and is wrong.
+  ShapePool pool;
+  pool.Add(SolidShape("bar", Cylinder(Axis::kZ, Eigen::Vector2d(0.2, 0.1), 0.25, -0.8, 0.8)));
+  const BenchPair pair = MakeProtocolPairs(pool, Request(PairProtocol::kP1, {1})).front();
+  ASSERT_TRUE(pair.symmetry_axis);
+  ASSERT_TRUE(pair.centre);
+  EXPECT_EQ(pair.centring, Centring::kCadCentroid);
+  const Eigen::Vector3d axis = *pair.symmetry_axis, centre = *pair.centre;
+  EXPECT_GT(std::abs(axis.z()), 0.999);
+  const PairScore turned = ScoreEstimate(pair, TurnAbout(axis, 40.0, centre) * pair.ground_truth.front());
+  EXPECT_TRUE(turned.success) << "RRE " << turned.rre << " RTE " << turned.rte;
+  EXPECT_FALSE(turned.generated_pose_success);
+  const PairScore moved =
+      ScoreEstimate(pair, TurnAbout(axis, 40.0, Eigen::Vector3d::Zero()) * pair.ground_truth.front());
+  EXPECT_FALSE(moved.success);
+  EXPECT_GT(moved.rte, 0.1);
+}
+
 TEST(BenchProtocols, BadRequestsThrow) {
   const ShapePool empty;
   EXPECT_THROW(MakeProtocolPairs(empty, Request(PairProtocol::kP1, {1})), Error);
@@ -84,16 +162,16 @@ class BenchScoring : public ::testing::Test {
   void SetUp() override {
     pair_ = MakeProtocolPairs(GeneratedPool(1), Request(PairProtocol::kP1, {3})).front();
     tree_ = KdTree(pair_.target);
-    gt_chamfer_ = GroundTruthChamfer(pair_, tree_);
+    truth_ = GroundTruthFit(pair_, tree_);
   }
   PairScore Score(const Eigen::Matrix4d& estimate) {
     MethodRun run;
     run.transform = estimate;
-    return ScorePair(pair_, tree_, gt_chamfer_, run, Method::kR3pmGicp);
+    return ScorePair(pair_, tree_, truth_, run, Method::kR3pmGicp);
   }
   BenchPair pair_;
   KdTree tree_;
-  double gt_chamfer_ = 0;
+  TruthFit truth_;
 };
 
 TEST_F(BenchScoring, GroundTruthScoresZeroErrorAndSuccess) {
@@ -179,13 +257,13 @@ TEST(BenchMethods, EveryMethodRegistersAnEasyPairAndFailuresAreScored) {
   const Registrar registrar(model.net);
   MethodSettings settings;
   const PreparedTarget target = PrepareTarget(pair, AllMethods(), model.net.get(), settings);
-  const double gt_chamfer = GroundTruthChamfer(pair, target.tree);
+  const TruthFit truth = GroundTruthFit(pair, target.tree);
   NetWorkspace workspace;
   for (Method m : AllMethods()) {
     const MethodRun run = RunMethod(m, pair, target, registrar, settings, workspace, 7);
     EXPECT_TRUE(run.error.empty()) << ToString(m) << ": " << run.error;
     EXPECT_GT(run.total_ms, 0.0) << ToString(m);
-    const PairScore s = ScorePair(pair, target.tree, gt_chamfer, run, m);
+    const PairScore s = ScorePair(pair, target.tree, truth, run, m);
     // A generated part may be symmetric, and a baseline may land on a turned twin:
     // that is right by the Chamfer criterion.
     if (m != Method::kR3pm) {
@@ -197,7 +275,7 @@ TEST(BenchMethods, EveryMethodRegistersAnEasyPairAndFailuresAreScored) {
   tiny.source = pair.source.leftCols(5);
   const MethodRun failed = RunMethod(Method::kGicp, tiny, target, registrar, settings, workspace, 7);
   EXPECT_FALSE(failed.error.empty());
-  EXPECT_FALSE(ScorePair(tiny, target.tree, gt_chamfer, failed, Method::kGicp).success);
+  EXPECT_FALSE(ScorePair(tiny, target.tree, truth, failed, Method::kGicp).success);
   EXPECT_THROW(MethodFromString("ransac"), Error);
 }
 

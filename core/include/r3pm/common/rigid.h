@@ -12,6 +12,10 @@ inline Points TransformPoints(const Eigen::Matrix4d& t, const Points& p) {
 }
 
 // The inverse of a rigid transform: [R^T, -R^T t].
+inline Eigen::Vector3d TransformPoint(const Eigen::Matrix4d& t, const Eigen::Vector3d& p) {
+  return t.topLeftCorner<3, 3>() * p + t.topRightCorner<3, 1>();
+}
+
 inline Eigen::Matrix4d InverseRigid(const Eigen::Matrix4d& t) {
   Eigen::Matrix4d inverse = Eigen::Matrix4d::Identity();
   inverse.topLeftCorner<3, 3>() = t.topLeftCorner<3, 3>().transpose();
