@@ -139,6 +139,10 @@ int main(int argc, char** argv) {
   app.add_option("--fine-retry-turn", fine_turn, "r3pm+gicp: degrees the retry turns its starts (0: shifts only)")
       ->check(CLI::Range(0.0, 90.0))
       ->capture_default_str();
+  int fine_shifts = RegistrationOptions{}.fine_retry_shift_steps;
+  app.add_option("--fine-retry-shifts", fine_shifts, "r3pm+gicp: steps the retry shifts its starts out to")
+      ->check(CLI::Range(1, 10))
+      ->capture_default_str();
   bool generated_pose_only = false;
   app.add_flag("--generated-pose-only", generated_pose_only,
                "p1/p1-partial/p2: do not look for the parts' self-symmetries; success is then against the generated "
@@ -168,6 +172,7 @@ int main(int argc, char** argv) {
     settings.fpfh.max_iterations = fpfh_iterations;
     settings.r3pm.fine_retry_below_fitness = fine_retry;
     settings.r3pm.fine_retry_turn_deg = fine_turn;
+    settings.r3pm.fine_retry_shift_steps = fine_shifts;
     ValidateOptions(settings.r3pm);
 
     std::vector<uint64_t> seed_list;

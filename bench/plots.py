@@ -41,7 +41,7 @@ def success_vs_rotation(out, reports, bin_deg=15):
                 marker="o", label=m)
     protocols = ", ".join(sorted({r["protocol"] for r in reports}))
     ax.set(xlabel="initial rotation angle (deg, bin centre)", ylabel="success rate (%)", ylim=(-2, 102),
-           title=f"Success (RRE < 5 deg, RTE < 0.05) vs. initial rotation: {protocols}")
+           title=f"Success (RRE < 5 deg, RTE < 0.05, closest valid pose) vs. initial rotation: {protocols}")
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()

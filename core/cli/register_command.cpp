@@ -28,6 +28,7 @@ struct RegisterArgs {
   double tolerance = 0;
   double fine_retry_below = RegistrationOptions{}.fine_retry_below_fitness;
   double fine_retry_turn = RegistrationOptions{}.fine_retry_turn_deg;
+  int fine_retry_shifts = RegistrationOptions{}.fine_retry_shift_steps;
   uint64_t seed = 0;
   bool json = false;
 };
@@ -105,6 +106,7 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
   options.seed = args.seed;
   options.fine_retry_below_fitness = args.fine_retry_below;
   options.fine_retry_turn_deg = args.fine_retry_turn;
+  options.fine_retry_shift_steps = args.fine_retry_shifts;
   options.threads = args.threads;
   if (args.tolerance > 0) options.tolerance = args.tolerance;
   else if (args.tolerance < 0) throw Error(ErrorCode::kInvalidArgument, "--tolerance must be positive");
@@ -166,6 +168,9 @@ Command AddRegisterCommand(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--fine-retry-turn", args->fine_retry_turn,
                   "Degrees the retry also turns its starts about the CAD's principal axes (0: shifts only)")
+      ->capture_default_str();
+  sub->add_option("--fine-retry-shifts", args->fine_retry_shifts,
+                  "Steps (of the correspondence distance) the retry shifts its starts out to, last (1-10)")
       ->capture_default_str();
   sub->add_option("--seed", args->seed, "Subsampling seed")->capture_default_str();
   sub->add_option("--threads", args->threads, "Threads for this registration")->capture_default_str();

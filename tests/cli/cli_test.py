@@ -96,6 +96,8 @@ def case_bad_input():
         assert "iterations" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-turn", "95", ok=False)
         assert "fine_retry_turn_deg must be in [0, 90], got 95" in p.stderr, p.stderr
+        p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-shifts", "0", ok=False)
+        assert "fine_retry_shift_steps must be in [1, 10], got 0" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", os.path.join(d, "missing.ply"), ok=False)
         assert "missing.ply" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", SCAN, "--model", os.path.join(d, "none.r3w"), ok=False)

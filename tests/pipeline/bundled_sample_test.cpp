@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <limits>
 #include <numbers>
@@ -91,6 +92,7 @@ TEST_F(BundledSampleTest, FitnessRetryTurnsAStartThatIsOffAboutOneAxis) {
     options.coarse = CoarseMethod::kNone;
     options.initial_guess = turn * truth;
     options.fine_retry_turn_deg = 0;
+    options.fine_retry_shift_steps = 1;
     const RegistrationResult shifted = registrar.Register(scan, *cad_, options);
     options.fine_retry_turn_deg = 20;
     const RegistrationResult turned = registrar.Register(scan, *cad_, options);
@@ -102,6 +104,39 @@ TEST_F(BundledSampleTest, FitnessRetryTurnsAStartThatIsOffAboutOneAxis) {
     EXPECT_GT(turned.quality.fitness, 0.95) << axis;
     EXPECT_LT(RotationErrorDeg(truth.topLeftCorner<3, 3>(), turned.transform.topLeftCorner<3, 3>()), 1.0) << axis;
   }
+}
+
+TEST_F(BundledSampleTest, FitnessRetryReachesAStartThatSlidFarAlongThePart) {
+  // Start GICP from the truth slid 2.6 steps along each CAD principal axis in
+  // turn: one-step shifts and turns stay out of reach, the far shifts get there.
+  const PointCloud scan = ReadPointCloud(samples_ + "angle_bracket_scan.ply");
+  const Eigen::Matrix4d truth = ReadTransform(samples_ + "angle_bracket_scan.pose.txt");
+  const Points centred = cad_->fine_points.colwise() - cad_->fine_points.rowwise().mean();
+  const Eigen::Matrix3f axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(centred * centred.transpose()).eigenvectors();
+  const Registrar registrar(net_);
+  RegistrationOptions options;
+  options.coarse = CoarseMethod::kNone;
+  const double step_cad = options.fine.max_correspondence_distance / cad_->normalization.scale;
+  int rescued = 0;
+  for (int axis = 0; axis < 3; ++axis) {
+    Eigen::Matrix4d start = truth;
+    start.topRightCorner<3, 1>() += 2.6 * step_cad * axes.col(axis).cast<double>();
+    options.initial_guess = start;
+    options.fine_retry_shift_steps = 1;
+    const RegistrationResult near = registrar.Register(scan, *cad_, options);
+    options.fine_retry_shift_steps = 4;
+    const RegistrationResult far = registrar.Register(scan, *cad_, options);
+    // One step and the turns: 1 + 6 + 6 (+1) runs; then 6 more for each of steps 2-4.
+    EXPECT_LE(near.fine_attempts, 14) << axis;
+    EXPECT_GE(far.fine_attempts, near.fine_attempts) << axis;
+    EXPECT_LE(far.fine_attempts, 32) << axis;
+    if (near.quality.fitness >= 0.8) continue;  // this axis is within reach of the near starts
+    EXPECT_GE(far.fine_attempts, 20) << axis << ": the far shifts must have been probed";
+    EXPECT_GT(far.quality.fitness, 0.95) << axis;
+    EXPECT_LT(TranslationError(truth.topRightCorner<3, 1>(), far.transform.topRightCorner<3, 1>()), 0.5) << axis;
+    ++rescued;
+  }
+  EXPECT_GE(rescued, 1) << "no axis defeated the near starts: the test would mean nothing";
 }
 
 TEST_F(BundledSampleTest, RetryThresholdOutsideZeroOneIsRejected) {
@@ -116,6 +151,11 @@ TEST_F(BundledSampleTest, RetryThresholdOutsideZeroOneIsRejected) {
   o.fine_retry_turn_deg = -1;
   EXPECT_THROW(ValidateOptions(o), Error);
   o.fine_retry_turn_deg = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(ValidateOptions(o), Error);
+  o = RegistrationOptions{};
+  o.fine_retry_shift_steps = 0;
+  EXPECT_THROW(ValidateOptions(o), Error);
+  o.fine_retry_shift_steps = 11;
   EXPECT_THROW(ValidateOptions(o), Error);
 }
 

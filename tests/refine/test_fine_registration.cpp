@@ -73,6 +73,27 @@ TEST(FineRegistration, GicpAlignsASimulatedPartialNoisyScan) {
   EXPECT_LT(TranslationError(truth, result.transform), 0.02);
 }
 
+// The retry refines one scan from many starts: a prepared source must give what a
+// fresh one gives, bit for bit, run after run, for GICP and ICP.
+TEST(FineRegistration, PreparedSourceMatchesAFreshOneExactly) {
+  const Problem p = MakeProblem(kTenDegrees);
+  for (FineMethod method : {FineMethod::kGicp, FineMethod::kIcp}) {
+    FineSettings settings;
+    settings.method = method;
+    const auto target = FineTarget::Build(p.target, settings);
+    const auto source = FineSource::Build(p.source, settings);
+    const Eigen::Matrix4f near = Pose(4.0, {0.0, 1.0, 1.0}, {0.02, 0.0, -0.01}) * p.truth;
+    for (const Eigen::Matrix4f& start : {p.initial, near}) {
+      const FineResult fresh = RefineAlignment(p.source, *target, start, settings);
+      const FineResult prepared = RefineAlignment(*source, *target, start, settings);
+      EXPECT_EQ(prepared.transform, fresh.transform) << ToString(method);
+      EXPECT_EQ(prepared.iterations, fresh.iterations);
+      EXPECT_EQ(prepared.mean_squared_error, fresh.mean_squared_error);
+      EXPECT_LT(RotationErrorDeg(p.truth, prepared.transform), 1.0) << ToString(method);
+    }
+  }
+}
+
 TEST(FineRegistration, IcpConvergesFromAFewDegrees) {
   const Problem p = MakeProblem(Pose(4.0, {-1.0, 0.5, 2.0}, {0.01, 0.015, -0.01}));
   FineSettings settings;

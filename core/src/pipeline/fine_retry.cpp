@@ -23,48 +23,60 @@ double Fitness(const Points& source, const CadModel& cad, const Eigen::Matrix4f&
 }
 
 constexpr size_t kShiftedStarts = 6;  // +-step along each of the 3 principal axes
+constexpr size_t kTurnedStarts = 6;   // +-turn about each of the 3 principal axes
 
-// The retry's starts: the estimate shifted by +-step along each principal axis of
-// the CAD model (the normals of its plates, the directions it is long in: a scan on
-// the wrong face of a thin wall), then turned by +-turn about each axis through the
-// CAD centroid (a coarse estimate that is off about one axis by more than GICP's
-// basin). Principal axes, whatever the part's orientation in its file. The
-// kShiftedStarts shifted starts come first.
+// The retry's starts, in the order they are tried, each group only when no
+// earlier probe fits:
+// 1. the estimate shifted by +-step along each principal axis of the CAD model
+//    (the normals of its plates, the directions it is long in: a scan on the
+//    wrong face of a thin wall, the common case);
+// 2. turned by +-turn about each axis through the CAD centroid (a coarse
+//    estimate off about one axis by more than GICP's basin);
+// 3. shifted by +-2 ... +-shift_steps steps (a one-sided or cropped scan whose
+//    centroid, and so the coarse estimate, slid further than one step along
+//    the part).
+// Principal axes, whatever the part's orientation in its file.
 std::vector<Eigen::Matrix4f> ProbeStarts(const Eigen::Matrix4f& estimate, const Points& cad_points, float step,
-                                         double turn_deg) {
+                                         double turn_deg, int shift_steps) {
   const Eigen::Vector3f centroid = cad_points.rowwise().mean();
   const Points centred = cad_points.colwise() - centroid;
   const Eigen::Matrix3f covariance = centred * centred.transpose();
   const Eigen::Matrix3f axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(covariance).eigenvectors();
   std::vector<Eigen::Matrix4f> starts;
-  for (int axis = 0; axis < 3; ++axis)
-    for (const float sign : {1.0f, -1.0f}) {
-      Eigen::Matrix4f start = estimate;
-      start.topRightCorner<3, 1>() += sign * step * axes.col(axis);
-      starts.push_back(start);
-    }
-  if (turn_deg <= 0) return starts;
-  const auto turn = static_cast<float>(turn_deg * std::numbers::pi / 180.0);
-  for (int axis = 0; axis < 3; ++axis)
-    for (const float sign : {1.0f, -1.0f}) {
-      Eigen::Matrix4f about_centroid = Eigen::Matrix4f::Identity();
-      about_centroid.topLeftCorner<3, 3>() = Eigen::AngleAxisf(sign * turn, axes.col(axis)).toRotationMatrix();
-      about_centroid.topRightCorner<3, 1>() = centroid - about_centroid.topLeftCorner<3, 3>() * centroid;
-      starts.push_back(about_centroid * estimate);
-    }
+  const auto add_shifts = [&](int steps) {
+    for (int axis = 0; axis < 3; ++axis)
+      for (const float sign : {1.0f, -1.0f}) {
+        Eigen::Matrix4f start = estimate;
+        start.topRightCorner<3, 1>() += sign * static_cast<float>(steps) * step * axes.col(axis);
+        starts.push_back(start);
+      }
+  };
+  add_shifts(1);
+  if (turn_deg > 0) {
+    const auto turn = static_cast<float>(turn_deg * std::numbers::pi / 180.0);
+    for (int axis = 0; axis < 3; ++axis)
+      for (const float sign : {1.0f, -1.0f}) {
+        Eigen::Matrix4f about_centroid = Eigen::Matrix4f::Identity();
+        about_centroid.topLeftCorner<3, 3>() = Eigen::AngleAxisf(sign * turn, axes.col(axis)).toRotationMatrix();
+        about_centroid.topRightCorner<3, 1>() = centroid - about_centroid.topLeftCorner<3, 3>() * centroid;
+        starts.push_back(about_centroid * estimate);
+      }
+  }
+  for (int steps = 2; steps <= shift_steps; ++steps) add_shifts(steps);
   return starts;
 }
 
 }  // namespace
 
 FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate,
-                                const FineSettings& settings, double tau_cad, double retry_below,
-                                double turn_deg) {
+                                const FineSettings& settings, double tau_cad, const RetrySettings& retry) {
   FineStageResult best;
-  best.fine = RefineAlignment(source, *cad.fine_target, estimate, settings);
-  if (retry_below <= 0) return best;
+  // The scan's KD-tree and covariances, once for every run below.
+  const std::shared_ptr<const FineSource> prepared = FineSource::Build(source, settings);
+  best.fine = RefineAlignment(*prepared, *cad.fine_target, estimate, settings);
+  if (retry.below_fitness <= 0) return best;
   best.fitness = Fitness(source, cad, best.fine.transform, tau_cad);
-  if (best.fitness >= retry_below) return best;
+  if (best.fitness >= retry.below_fitness) return best;
   // Short probes from the shifted and turned starts; only the best probe is refined
   // fully, so a retry costs a few GICP runs, not one per start.
   const auto step = static_cast<float>(settings.max_correspondence_distance);
@@ -72,13 +84,13 @@ FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const
   probe.max_iterations = std::max(5, settings.max_iterations / 3);
   std::optional<FineResult> best_probe;
   double best_probe_fitness = best.fitness;
-  const std::vector<Eigen::Matrix4f> starts = ProbeStarts(estimate, cad.fine_points, step, turn_deg);
+  const std::vector<Eigen::Matrix4f> starts = ProbeStarts(estimate, cad.fine_points, step, retry.turn_deg, retry.shift_steps);
   for (size_t i = 0; i < starts.size(); ++i) {
-    // Turned starts only when no shifted one fits: the wrong face of a plate, the
-    // common case, then costs no more than it did without them.
-    if (i == kShiftedStarts && best_probe_fitness >= retry_below) break;
+    // Each group of starts only when no earlier probe fits (ProbeStarts).
+    const size_t turned_end = kShiftedStarts + (retry.turn_deg > 0 ? kTurnedStarts : 0);
+    if ((i == kShiftedStarts || i == turned_end) && best_probe_fitness >= retry.below_fitness) break;
     const Eigen::Matrix4f& start = starts[i];
-    FineResult run = RefineAlignment(source, *cad.fine_target, start, probe);
+    FineResult run = RefineAlignment(*prepared, *cad.fine_target, start, probe);
     const double fitness = Fitness(source, cad, run.transform, tau_cad);
     ++best.attempts;
     if (fitness > best_probe_fitness) {
@@ -87,7 +99,7 @@ FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const
     }
   }
   if (best_probe) {
-    FineResult run = RefineAlignment(source, *cad.fine_target, best_probe->transform, settings);
+    FineResult run = RefineAlignment(*prepared, *cad.fine_target, best_probe->transform, settings);
     ++best.attempts;
     const double fitness = Fitness(source, cad, run.transform, tau_cad);
     if (fitness > best.fitness) {

@@ -12,14 +12,22 @@ struct FineStageResult {
   double fitness = 0;  // of the kept run, on `source`
 };
 
+// RegistrationOptions::fine_retry_*.
+struct RetrySettings {
+  double below_fitness = 0.8;  // <= 0: no retry
+  double turn_deg = 20.0;      // 0: no turned starts
+  int shift_steps = 4;         // shifted starts at 1 .. shift_steps steps
+};
+
 // Refines `estimate` (normalized source -> normalized CAD) and, when the result's
-// fitness at `tau_cad` (CAD units) is below `retry_below`, probes six shifted starts
-// and, when `turn_deg` > 0 and no shifted probe reaches `retry_below`, six starts
-// turned by +-turn_deg about the CAD's principal axes, each with a third of the
-// iterations; refines the best probe fully and keeps whichever result fits best
-// (ties: the first).
+// fitness at `tau_cad` (CAD units) is below retry.below_fitness, probes in turn,
+// each group only while no probe has reached it: six starts shifted by one step
+// (settings.max_correspondence_distance) along the CAD's principal axes; six
+// turned by +-turn_deg about them; six for each further step up to shift_steps.
+// Each probe has a third of the iterations; the best is refined fully, and
+// whichever result fits best is kept (ties: the first). The scan's KD-tree and
+// covariances are built once for all of these runs.
 FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate,
-                                const FineSettings& settings, double tau_cad, double retry_below,
-                                double turn_deg);
+                                const FineSettings& settings, double tau_cad, const RetrySettings& retry);
 
 }  // namespace r3pm

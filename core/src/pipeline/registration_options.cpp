@@ -59,6 +59,8 @@ void ValidateOptions(const RegistrationOptions& o) {
           "fine_retry_below_fitness must be in [0, 1], got " + std::to_string(o.fine_retry_below_fitness));
   Require(o.fine_retry_turn_deg >= 0 && o.fine_retry_turn_deg <= 90,
           "fine_retry_turn_deg must be in [0, 90], got " + std::to_string(o.fine_retry_turn_deg));
+  Require(o.fine_retry_shift_steps >= 1 && o.fine_retry_shift_steps <= 10,
+          "fine_retry_shift_steps must be in [1, 10], got " + std::to_string(o.fine_retry_shift_steps));
   if (o.initial_guess) {
     const Eigen::Matrix4d& g = *o.initial_guess;
     Require(g.allFinite(), "initial_guess has non-finite entries");

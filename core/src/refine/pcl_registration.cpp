@@ -176,16 +176,62 @@ std::shared_ptr<const FineTarget> FineTarget::Build(const Points& target,
   return std::shared_ptr<const FineTarget>(new FineTarget(std::move(impl)));
 }
 
+struct FineSource::Impl {
+  Points points;  // for the per-call check that the initial pose keeps them finite
+  PclCloud::ConstPtr cloud;
+  SearchTree::Ptr tree;
+  std::shared_ptr<Covariances> covariances;  // null unless built for GICP
+  FineMethod method = FineMethod::kNone;
+  int covariance_neighbors = 0;
+};
+
+FineSource::FineSource(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+FineSource::~FineSource() = default;
+
 namespace {
 
-// Shared by GICP and ICP: wires the cached target in, aligns, and reads the result.
+Eigen::Index MinimumSourcePoints(const FineSettings& settings) {
+  switch (settings.method) {
+    case FineMethod::kGicp: return settings.covariance_neighbors;
+    case FineMethod::kIcp: return 3;
+    case FineMethod::kNone: return 1;
+  }
+  return 1;
+}
+
+}  // namespace
+
+std::shared_ptr<const FineSource> FineSource::Build(const Points& source, const FineSettings& settings) {
+  SilencePclConsole();
+  ValidateSettings(settings, "FineSource::Build");
+  ValidatePoints(source, Eigen::Matrix4f::Identity(), MinimumSourcePoints(settings),
+                 std::string("FineSource::Build: source cloud (") + ToString(settings.method) + ")");
+  auto impl = std::make_unique<Impl>();
+  impl->points = source;
+  impl->cloud = ToPcl(source);
+  impl->method = settings.method;
+  impl->covariance_neighbors = settings.covariance_neighbors;
+  if (settings.method != FineMethod::kNone) {
+    impl->tree = std::make_shared<KdTreeSearch>();
+    impl->tree->setInputCloud(impl->cloud);
+  }
+  if (settings.method == FineMethod::kGicp) {
+    TargetCovarianceEstimator estimator;  // PCL's own estimator: the covariances GICP would compute
+    impl->covariances = std::make_shared<Covariances>(
+        estimator.Estimate(impl->cloud, impl->tree, settings.covariance_neighbors));
+  }
+  return std::shared_ptr<const FineSource>(new FineSource(std::move(impl)));
+}
+
+namespace {
+
+// Shared by GICP and ICP: wires the cached source and target in, aligns, and reads the result.
 template <typename Registration>
-FineResult Align(Registration& registration, const PclCloud::ConstPtr& source,
-                 const FineTarget::Impl& target, const Eigen::Matrix4f& initial,
-                 const FineSettings& settings) {
-  registration.setInputSource(source);
+FineResult Align(Registration& registration, const FineSource::Impl& source, const FineTarget::Impl& target,
+                 const Eigen::Matrix4f& initial, const FineSettings& settings) {
+  registration.setInputSource(source.cloud);
+  registration.setSearchMethodSource(source.tree, /*force_no_recompute=*/true);
   registration.setSearchMethodTarget(target.tree, /*force_no_recompute=*/true);
-  registration.setSearchMethodSource(std::make_shared<KdTreeSearch>());  // built on the source by PCL
   registration.setInputTarget(target.cloud);
   registration.setMaxCorrespondenceDistance(settings.max_correspondence_distance);
   registration.setMaximumIterations(settings.max_iterations);
@@ -195,6 +241,7 @@ FineResult Align(Registration& registration, const PclCloud::ConstPtr& source,
     registration.setTransformationEpsilon(settings.transformation_epsilon * settings.transformation_epsilon);
   } else {
     registration.setTransformationEpsilon(settings.transformation_epsilon);
+    registration.setSourceCovariances(source.covariances);  // after setInputSource, which resets
     registration.setTargetCovariances(target.covariances);  // after setInputTarget, which resets
     registration.setCorrespondenceRandomness(settings.covariance_neighbors);
     registration.setRotationEpsilon(settings.rotation_epsilon);
@@ -220,15 +267,13 @@ FineResult Align(Registration& registration, const PclCloud::ConstPtr& source,
 
 }  // namespace
 
-FineResult RefineAlignment(const Points& source, const FineTarget& target,
-                           const Eigen::Matrix4f& initial, const FineSettings& settings) {
+FineResult RefineAlignment(const FineSource& source, const FineTarget& target, const Eigen::Matrix4f& initial,
+                           const FineSettings& settings) {
   SilencePclConsole();
   ValidateSettings(settings, "RefineAlignment");
   ValidateRigid(initial);
-  const bool gicp = settings.method == FineMethod::kGicp;
-  const Eigen::Index minimum =
-      gicp ? settings.covariance_neighbors : (settings.method == FineMethod::kIcp ? 3 : 1);
-  ValidatePoints(source, initial, minimum,
+  const FineSource::Impl& s = source.impl();
+  ValidatePoints(s.points, initial, MinimumSourcePoints(settings),
                  std::string("RefineAlignment: source cloud (") + ToString(settings.method) + ")");
   if (settings.method == FineMethod::kNone) {
     FineResult result;
@@ -236,13 +281,26 @@ FineResult RefineAlignment(const Points& source, const FineTarget& target,
     result.converged = true;
     return result;
   }
-  const PclCloud::ConstPtr cloud = ToPcl(source);
-  if (gicp) {
+  if (!s.tree || (settings.method == FineMethod::kGicp &&
+                  (!s.covariances || s.covariance_neighbors != settings.covariance_neighbors)))
+    throw Error(ErrorCode::kInvalidArgument,
+                std::string("RefineAlignment: the prepared source was built for ") + ToString(s.method) + " with " +
+                    std::to_string(s.covariance_neighbors) + " covariance neighbours, not for " +
+                    ToString(settings.method) + " with " + std::to_string(settings.covariance_neighbors));
+  if (settings.method == FineMethod::kGicp) {
     CountingRegistration<Gicp> registration;
-    return Align(registration, cloud, target.impl(), initial, settings);
+    return Align(registration, s, target.impl(), initial, settings);
   }
   CountingRegistration<Icp> registration;
-  return Align(registration, cloud, target.impl(), initial, settings);
+  return Align(registration, s, target.impl(), initial, settings);
+}
+
+FineResult RefineAlignment(const Points& source, const FineTarget& target, const Eigen::Matrix4f& initial,
+                           const FineSettings& settings) {
+  // Check the cheap arguments before building anything on the source.
+  ValidateSettings(settings, "RefineAlignment");
+  ValidateRigid(initial);
+  return RefineAlignment(*FineSource::Build(source, settings), target, initial, settings);
 }
 
 }  // namespace r3pm

@@ -44,6 +44,12 @@ struct RegistrationOptions {
   // parts 35.0 -> 37.3 %, P1-partial 72.6 -> 74.3 %; it costs six short GICP runs,
   // and only on requests whose fit is already poor. 0: shifted starts only. [0, 90].
   double fine_retry_turn_deg = 20.0;
+  // And, when neither fits, from the estimate shifted by 2, 3, ... this many steps
+  // along each principal axis: a cropped or one-sided scan's centroid, and so
+  // the coarse estimate, slides further than one step along the part. Measured
+  // with r3pm-bench (r3pm+gicp, 1 against 4): P1-partial 77.1 -> 86.9 %, P2 at
+  // 45 deg 56 -> 62 %; six short GICP runs per step, on poor fits only. [1, 10].
+  int fine_retry_shift_steps = 4;
   std::optional<double> tolerance;     // tau in scan units; default 1 % of the CAD bbox diagonal
   uint64_t seed = 0;                   // subsampling seed: same seed + input -> same result
   // Factor converting scan coordinates into CAD units (1 = same unit).

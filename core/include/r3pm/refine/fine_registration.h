@@ -50,6 +50,25 @@ class FineTarget {
   std::unique_ptr<Impl> impl_;
 };
 
+// What depends only on the scan (its cloud, KD-tree and, for GICP, covariances),
+// built once per request and shared by every run of its fitness retry, so a
+// probe pays for the iterations alone.
+class FineSource {
+ public:
+  // Covariances are built when settings.method is GICP, with
+  // settings.covariance_neighbors. Throws r3pm::Error (kInvalidArgument) on
+  // invalid settings, non-finite points, or fewer than the method needs
+  // (covariance_neighbors for GICP, 3 for ICP).
+  static std::shared_ptr<const FineSource> Build(const Points& source, const FineSettings& settings);
+  ~FineSource();
+  struct Impl;
+  const Impl& impl() const { return *impl_; }
+
+ private:
+  explicit FineSource(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
 struct FineResult {
   Eigen::Matrix4f transform = Eigen::Matrix4f::Identity();  // source -> target
   // Stopped by an epsilon criterion before max_iterations (PCL itself also calls
@@ -70,6 +89,12 @@ struct FineResult {
 // `initial`, non-finite source points, or too few of them (fewer than
 // covariance_neighbors for GICP, 3 for ICP).
 FineResult RefineAlignment(const Points& source, const FineTarget& target,
+                           const Eigen::Matrix4f& initial, const FineSettings& settings);
+
+// The same from a prepared source: identical results, without rebuilding its
+// KD-tree and covariances. Throws kInvalidArgument as above, and when `settings`
+// asks for GICP (or other covariance_neighbors) than `source` was built for.
+FineResult RefineAlignment(const FineSource& source, const FineTarget& target,
                            const Eigen::Matrix4f& initial, const FineSettings& settings);
 
 }  // namespace r3pm
