@@ -143,6 +143,10 @@ int main(int argc, char** argv) {
   app.add_option("--fine-retry-shifts", fine_shifts, "r3pm+gicp: steps the retry shifts its starts out to")
       ->check(CLI::Range(1, 10))
       ->capture_default_str();
+  int fine_probe_iterations = RegistrationOptions{}.fine_retry_probe_iterations;
+  app.add_option("--fine-retry-probe-iterations", fine_probe_iterations, "r3pm+gicp: GICP iterations of each retry probe")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
   bool generated_pose_only = false;
   app.add_flag("--generated-pose-only", generated_pose_only,
                "p1/p1-partial/p2: do not look for the parts' self-symmetries; success is then against the generated "
@@ -173,6 +177,7 @@ int main(int argc, char** argv) {
     settings.r3pm.fine_retry_below_fitness = fine_retry;
     settings.r3pm.fine_retry_turn_deg = fine_turn;
     settings.r3pm.fine_retry_shift_steps = fine_shifts;
+    settings.r3pm.fine_retry_probe_iterations = fine_probe_iterations;
     ValidateOptions(settings.r3pm);
 
     std::vector<uint64_t> seed_list;

@@ -29,6 +29,7 @@ struct RegisterArgs {
   double fine_retry_below = RegistrationOptions{}.fine_retry_below_fitness;
   double fine_retry_turn = RegistrationOptions{}.fine_retry_turn_deg;
   int fine_retry_shifts = RegistrationOptions{}.fine_retry_shift_steps;
+  int fine_retry_probe_iterations = RegistrationOptions{}.fine_retry_probe_iterations;
   uint64_t seed = 0;
   bool json = false;
 };
@@ -107,6 +108,7 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
   options.fine_retry_below_fitness = args.fine_retry_below;
   options.fine_retry_turn_deg = args.fine_retry_turn;
   options.fine_retry_shift_steps = args.fine_retry_shifts;
+  options.fine_retry_probe_iterations = args.fine_retry_probe_iterations;
   options.threads = args.threads;
   if (args.tolerance > 0) options.tolerance = args.tolerance;
   else if (args.tolerance < 0) throw Error(ErrorCode::kInvalidArgument, "--tolerance must be positive");
@@ -171,6 +173,9 @@ Command AddRegisterCommand(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--fine-retry-shifts", args->fine_retry_shifts,
                   "Steps (of the correspondence distance) the retry shifts its starts out to, last (1-10)")
+      ->capture_default_str();
+  sub->add_option("--fine-retry-probe-iterations", args->fine_retry_probe_iterations,
+                  "GICP iterations of each retry probe (more: slower, converges from further)")
       ->capture_default_str();
   sub->add_option("--seed", args->seed, "Subsampling seed")->capture_default_str();
   sub->add_option("--threads", args->threads, "Threads for this registration")->capture_default_str();

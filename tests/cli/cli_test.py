@@ -98,6 +98,8 @@ def case_bad_input():
         assert "fine_retry_turn_deg must be in [0, 90], got 95" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-shifts", "0", ok=False)
         assert "fine_retry_shift_steps must be in [1, 10], got 0" in p.stderr, p.stderr
+        p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-probe-iterations", "0", ok=False)
+        assert "fine_retry_probe_iterations must be in [1, 1000], got 0" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", os.path.join(d, "missing.ply"), ok=False)
         assert "missing.ply" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", SCAN, "--model", os.path.join(d, "none.r3w"), ok=False)

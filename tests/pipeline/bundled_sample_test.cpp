@@ -157,6 +157,9 @@ TEST_F(BundledSampleTest, RetryThresholdOutsideZeroOneIsRejected) {
   EXPECT_THROW(ValidateOptions(o), Error);
   o.fine_retry_shift_steps = 11;
   EXPECT_THROW(ValidateOptions(o), Error);
+  o = RegistrationOptions{};
+  o.fine_retry_probe_iterations = 0;
+  EXPECT_THROW(ValidateOptions(o), Error);
 }
 
 }  // namespace

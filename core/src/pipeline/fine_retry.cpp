@@ -81,7 +81,7 @@ FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const
   // fully, so a retry costs a few GICP runs, not one per start.
   const auto step = static_cast<float>(settings.max_correspondence_distance);
   FineSettings probe = settings;
-  probe.max_iterations = std::max(5, settings.max_iterations / 3);
+  probe.max_iterations = retry.probe_iterations;
   std::optional<FineResult> best_probe;
   double best_probe_fitness = best.fitness;
   const std::vector<Eigen::Matrix4f> starts = ProbeStarts(estimate, cad.fine_points, step, retry.turn_deg, retry.shift_steps);

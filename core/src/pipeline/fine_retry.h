@@ -17,6 +17,7 @@ struct RetrySettings {
   double below_fitness = 0.8;  // <= 0: no retry
   double turn_deg = 20.0;      // 0: no turned starts
   int shift_steps = 4;         // shifted starts at 1 .. shift_steps steps
+  int probe_iterations = 10;   // GICP iterations of each probe
 };
 
 // Refines `estimate` (normalized source -> normalized CAD) and, when the result's
@@ -24,7 +25,7 @@ struct RetrySettings {
 // each group only while no probe has reached it: six starts shifted by one step
 // (settings.max_correspondence_distance) along the CAD's principal axes; six
 // turned by +-turn_deg about them; six for each further step up to shift_steps.
-// Each probe has a third of the iterations; the best is refined fully, and
+// Each probe runs probe_iterations; the best is refined fully, and
 // whichever result fits best is kept (ties: the first). The scan's KD-tree and
 // covariances are built once for all of these runs.
 FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate,

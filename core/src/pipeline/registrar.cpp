@@ -121,7 +121,7 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
   const double tau_scan = options.tolerance ? *options.tolerance : 0.01 * cad.bounding_box_diagonal / s;
   if (options.fine.method != FineMethod::kNone) {
     const RetrySettings retry{options.fine_retry_below_fitness, options.fine_retry_turn_deg,
-                              options.fine_retry_shift_steps};
+                              options.fine_retry_shift_steps, options.fine_retry_probe_iterations};
     const FineStageResult fine = RefineWithRetry(fine_source.points, cad, estimate, options.fine, tau_scan * s, retry);
     result.fine = fine.fine;
     result.fine_attempts = fine.attempts;

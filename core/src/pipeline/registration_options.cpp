@@ -61,6 +61,8 @@ void ValidateOptions(const RegistrationOptions& o) {
           "fine_retry_turn_deg must be in [0, 90], got " + std::to_string(o.fine_retry_turn_deg));
   Require(o.fine_retry_shift_steps >= 1 && o.fine_retry_shift_steps <= 10,
           "fine_retry_shift_steps must be in [1, 10], got " + std::to_string(o.fine_retry_shift_steps));
+  Require(o.fine_retry_probe_iterations >= 1 && o.fine_retry_probe_iterations <= 1000,
+          "fine_retry_probe_iterations must be in [1, 1000], got " + std::to_string(o.fine_retry_probe_iterations));
   if (o.initial_guess) {
     const Eigen::Matrix4d& g = *o.initial_guess;
     Require(g.allFinite(), "initial_guess has non-finite entries");

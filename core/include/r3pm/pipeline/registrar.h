@@ -50,6 +50,11 @@ struct RegistrationOptions {
   // with r3pm-bench (r3pm+gicp, 1 against 4): P1-partial 77.1 -> 86.9 %, P2 at
   // 45 deg 56 -> 62 %; six short GICP runs per step, on poor fits only. [1, 10].
   int fine_retry_shift_steps = 4;
+  // GICP iterations of each retry probe (the best probe is then refined with
+  // fine.max_iterations). Longer probes converge from further away: r3pm-bench
+  // P1-partial 86.9 % at 10 against 90.3 % at 30, at 155 against 271 ms median;
+  // P2 at 45 deg 62 % either way, p90 240 against 385 ms. [1, 1000].
+  int fine_retry_probe_iterations = 10;
   std::optional<double> tolerance;     // tau in scan units; default 1 % of the CAD bbox diagonal
   uint64_t seed = 0;                   // subsampling seed: same seed + input -> same result
   // Factor converting scan coordinates into CAD units (1 = same unit).
