@@ -93,6 +93,20 @@ TEST(SelfSymmetry, SixBoltFlangeHasTheTwelveRotationsOfD6) {
   ExpectMapsOntoItself(flange, s);
 }
 
+TEST(SelfSymmetry, EvenlySpacedSamplesAreJudgedAsRandomOnesAre) {
+  // A farthest-point sample keeps its points apart: its own spacing would make
+  // every turn of the flange look as good as the identity, holes and all.
+  const Solid disc = Cylinder(Axis::kZ, Vector2d::Zero(), 10.0, 0.0, 2.0);
+  Part flange = MakePart(Subtract(disc, BoltCircleHoles(Axis::kZ, 6, 7.0, 1.2, -1.0, 3.0)));
+  flange.sample = SampleSurfaceEven(flange.mesh, kSamplePoints, 3).points;
+  const SelfSymmetry s = FindSelfSymmetries(flange.sample);
+  EXPECT_FALSE(s.revolution_axis);
+  EXPECT_EQ(s.transforms.size(), 12u);
+  ExpectMapsOntoItself(flange, s);
+  const Part bar = MakePart(Cylinder(Axis::kX, Vector2d(1.0, -2.0), 3.0, 0.0, 20.0));
+  EXPECT_TRUE(FindSelfSymmetries(SampleSurfaceEven(bar.mesh, kSamplePoints, 3).points).revolution_axis);
+}
+
 TEST(SelfSymmetry, RoundBarIsATurnedPartAboutItsAxis) {
   const Part bar = MakePart(Cylinder(Axis::kX, Vector2d(1.0, -2.0), 3.0, 0.0, 20.0));
   const SelfSymmetry s = FindSelfSymmetries(bar.sample);

@@ -21,6 +21,8 @@ constexpr Eigen::Index kMinPoints = 64;
 constexpr Eigen::Index kMaxQueryPoints = 1024;  // the half that is turned; the rest is the reference
 constexpr Eigen::Index kScreenPoints = 192;     // a cheap first look at each 1-degree flip axis
 constexpr double kScreenRatio = 3.0;            // flip axes worth refining
+constexpr int kTangentNeighbours = 8;  // the local plane of a query point, for the baseline
+constexpr double kJitterReach = 0.5;   // of the 8th neighbour's distance
 constexpr double kSameRotationDeg = 3.0;  // refined copies of one symmetry land this close
 constexpr int kMaxOrder = 36;             // n-fold axes up to a 36-tooth gear
 constexpr double kFarBaselines = 3.0;  // "off the surface": P(d > 3 mean) is ~0.1 % for a uniform sample
@@ -56,9 +58,37 @@ class SymmetryCheck {
       else reference.col(i - queries) = col;
     }
     reference_ = KdTree(std::move(reference));
-    // How far a sample lies from an independent sample of the same surface: what
-    // an exact symmetry achieves.
-    baseline_ = MeanDistance(Eigen::Matrix3d::Identity(), queries);
+    // What an exact symmetry achieves: the distance to the reference of points
+    // lying on the surface at places unrelated to the sample. The query points
+    // themselves are not that when the sample is evenly spaced (blue noise, a
+    // farthest-point sample): each sits as far from its neighbours as it can, so
+    // their own distance overstates the baseline and any turn looks good. Each
+    // query point is therefore moved to a uniform place in a disc of its tangent
+    // plane (from its 8 nearest reference points), of half the 8th neighbour's
+    // distance: far enough to forget the spacing, near enough to stay on the surface.
+    Points jittered(3, queries);
+    for (Eigen::Index i = 0; i < queries; ++i) {
+      const Eigen::Vector3f q = query_.col(i);
+      const std::vector<Neighbor> near = reference_.KNearest(q, kTangentNeighbours);
+      Eigen::Vector3f mean = Eigen::Vector3f::Zero();
+      for (const Neighbor& n : near) mean += reference_.points().col(n.index);
+      mean /= static_cast<float>(near.size());
+      Eigen::Matrix3f scatter = Eigen::Matrix3f::Zero();
+      for (const Neighbor& n : near) {
+        const Eigen::Vector3f d = reference_.points().col(n.index) - mean;
+        scatter += d * d.transpose();
+      }
+      const Eigen::Matrix3f frame = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(scatter).eigenvectors();
+      const double angle = 2 * kPi * rng.Uniform();
+      const double radius =
+          kJitterReach * std::sqrt(static_cast<double>(near.back().squared_distance) * rng.Uniform());
+      jittered.col(i) = q + static_cast<float>(radius * std::cos(angle)) * frame.col(2) +
+                        static_cast<float>(radius * std::sin(angle)) * frame.col(1);
+    }
+    double sum = 0;
+    for (Eigen::Index i = 0; i < queries; ++i)
+      sum += std::sqrt(static_cast<double>(reference_.Nearest(jittered.col(i)).squared_distance));
+    baseline_ = sum / static_cast<double>(queries);
     if (!(baseline_ > 0.0))
       throw Error(ErrorCode::kInvalidArgument, "FindSelfSymmetries: the sample has repeated points only");
   }

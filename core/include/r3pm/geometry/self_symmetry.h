@@ -6,8 +6,9 @@
 //
 // Only rotations the surface sample itself confirms are reported: each candidate
 // is checked by how far the turned sample lies from the surface, against how far
-// two independent halves of the same sample lie from each other, on average and
-// in its tail (a moved keyway is a few percent of the surface). Near-symmetric
+// points placed at random on the surface lie from it, on average and in the
+// tail (a moved keyway is a few percent of the surface). Random or evenly
+// spaced (farthest-point) samples both work. Near-symmetric
 // parts (a plate whose hole is a little off centre) are therefore not symmetric.
 //
 // Candidates come from the principal axes of the sample's second moments, which
@@ -27,8 +28,8 @@ namespace r3pm {
 
 struct SelfSymmetryOptions {
   // A rotation is a symmetry when the turned sample's mean distance to the surface
-  // is at most `tolerance` times the sampling baseline (the mean distance between
-  // two independent halves of the sample; in [1, 4]) and at most
+  // is at most `tolerance` times the sampling baseline (the mean distance of
+  // randomly placed surface points to the sample; in [1, 4]) and at most
   // `max_off_surface` of its points lie more than 3 baselines off (in [0, 0.2]).
   double tolerance = 1.15;
   double max_off_surface = 0.01;
