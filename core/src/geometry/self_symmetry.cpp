@@ -85,44 +85,44 @@ class SymmetryCheck {
       jittered.col(i) = q + static_cast<float>(radius * std::cos(angle)) * frame.col(2) +
                         static_cast<float>(radius * std::sin(angle)) * frame.col(1);
     }
-    double sum = 0;
-    for (Eigen::Index i = 0; i < queries; ++i)
-      sum += std::sqrt(static_cast<double>(reference_.Nearest(jittered.col(i)).squared_distance));
-    baseline_ = sum / static_cast<double>(queries);
+    baseline_ = Measure(Eigen::Matrix3f::Identity(), jittered, queries, 0.0).mean;
     if (!(baseline_ > 0.0))
       throw Error(ErrorCode::kInvalidArgument, "FindSelfSymmetries: the sample has repeated points only");
   }
 
   // Mean distance of the turned sample to the surface, in baselines.
   double Ratio(const Eigen::Matrix3d& r, bool screen = false) const {
-    return MeanDistance(r, screen ? std::min(kScreenPoints, query_.cols()) : query_.cols()) / baseline_;
+    const Eigen::Index count = screen ? std::min(kScreenPoints, query_.cols()) : query_.cols();
+    return Measure(r.cast<float>(), query_, count, 0.0).mean / baseline_;
   }
 
   // The whole check. The mean alone would pass a shaft turned about its axis with
   // its keyway elsewhere: the keyway is a few percent of the surface. So the
   // share of turned points off the surface (farther than kFarBaselines) is
-  // bounded too; an independent sample of the same surface has almost none.
+  // bounded too; randomly placed surface points have almost none.
   bool Confirms(const Eigen::Matrix3d& r, const SelfSymmetryOptions& options) const {
-    const Eigen::Matrix3f rf = r.cast<float>();
-    const double far_squared = std::pow(kFarBaselines * baseline_, 2);
-    double sum = 0;
-    Eigen::Index far = 0;
-    for (Eigen::Index i = 0; i < query_.cols(); ++i) {
-      const double d2 = reference_.Nearest(rf * query_.col(i)).squared_distance;
-      sum += std::sqrt(d2);
-      far += d2 > far_squared;
-    }
-    const auto n = static_cast<double>(query_.cols());
-    return sum / n <= options.tolerance * baseline_ && static_cast<double>(far) / n <= options.max_off_surface;
+    const Stats s = Measure(r.cast<float>(), query_, query_.cols(), kFarBaselines * baseline_);
+    return s.mean <= options.tolerance * baseline_ && s.far_share <= options.max_off_surface;
   }
 
  private:
-  double MeanDistance(const Eigen::Matrix3d& r, Eigen::Index count) const {
-    const Eigen::Matrix3f rf = r.cast<float>();
+  struct Stats {
+    double mean = 0;       // distance to the reference
+    double far_share = 0;  // of points farther than `far`
+  };
+
+  // Distances of the first `count` points of `points`, turned by `r`, to the reference.
+  Stats Measure(const Eigen::Matrix3f& r, const Points& points, Eigen::Index count, double far) const {
+    const double far_squared = far * far;
     double sum = 0;
-    for (Eigen::Index i = 0; i < count; ++i)
-      sum += std::sqrt(static_cast<double>(reference_.Nearest(rf * query_.col(i)).squared_distance));
-    return sum / static_cast<double>(count);
+    Eigen::Index beyond = 0;
+    for (Eigen::Index i = 0; i < count; ++i) {
+      const double d2 = reference_.Nearest(r * points.col(i)).squared_distance;
+      sum += std::sqrt(d2);
+      beyond += d2 > far_squared;
+    }
+    const auto n = static_cast<double>(count);
+    return {sum / n, static_cast<double>(beyond) / n};
   }
 
   Points query_;

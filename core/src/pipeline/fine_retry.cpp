@@ -85,9 +85,9 @@ FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const
   std::optional<FineResult> best_probe;
   double best_probe_fitness = best.fitness;
   const std::vector<Eigen::Matrix4f> starts = ProbeStarts(estimate, cad.fine_points, step, retry.turn_deg, retry.shift_steps);
+  // Each group of starts only when no earlier probe fits (ProbeStarts).
+  const size_t turned_end = kShiftedStarts + (retry.turn_deg > 0 ? kTurnedStarts : 0);
   for (size_t i = 0; i < starts.size(); ++i) {
-    // Each group of starts only when no earlier probe fits (ProbeStarts).
-    const size_t turned_end = kShiftedStarts + (retry.turn_deg > 0 ? kTurnedStarts : 0);
     if ((i == kShiftedStarts || i == turned_end) && best_probe_fitness >= retry.below_fitness) break;
     const Eigen::Matrix4f& start = starts[i];
     FineResult run = RefineAlignment(*prepared, *cad.fine_target, start, probe);
