@@ -147,6 +147,11 @@ int main(int argc, char** argv) {
   app.add_option("--fine-retry-probe-iterations", fine_probe_iterations, "r3pm+gicp: GICP iterations of each retry probe")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
+  int fine_global_starts = RegistrationOptions{}.fine_retry_global_starts;
+  app.add_option("--fine-retry-global", fine_global_starts,
+                 "r3pm+gicp: global starts from the network's local descriptors, last in the retry (0: none)")
+      ->check(CLI::Range(0, 16))
+      ->capture_default_str();
   bool generated_pose_only = false;
   app.add_flag("--generated-pose-only", generated_pose_only,
                "p1/p1-partial/p2: do not look for the parts' self-symmetries; success is then against the generated "
@@ -178,6 +183,7 @@ int main(int argc, char** argv) {
     settings.r3pm.fine_retry_turn_deg = fine_turn;
     settings.r3pm.fine_retry_shift_steps = fine_shifts;
     settings.r3pm.fine_retry_probe_iterations = fine_probe_iterations;
+    settings.r3pm.fine_retry_global_starts = fine_global_starts;
     ValidateOptions(settings.r3pm);
 
     std::vector<uint64_t> seed_list;

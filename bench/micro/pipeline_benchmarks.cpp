@@ -1,7 +1,9 @@
-// The stages around the network: GICP refinement, loading the CAD library, and a
-// whole Registrar::Register call as a server worker makes it.
+// The stages around the network: GICP refinement, the retry's global
+// hypotheses, loading the CAD library, and a whole Registrar::Register call as a
+// server worker makes it.
 
 #include "micro_benchmarks.h"
+#include "r3pm/net/context_hypotheses.h"
 #include "r3pm/pipeline/registrar.h"
 #include "r3pm/refine/fine_registration.h"
 
@@ -21,6 +23,29 @@ void Gicp(benchmark::State& state, MicroWorld& world) {
   }
   state.counters["gicp_iterations"] =
       benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
+}
+
+// The fine-stage retry's global starts (its defaults) from the N scan points'
+// and the M = N CAD points' local-context descriptors; skipped for a model without them.
+void GlobalHypotheses(benchmark::State& state, MicroWorld& world) {
+  const StageInputs& in = world.Inputs(state.range(0));
+  NetWorkspace workspace;
+  const CoarseResult coarse = world.net().Register(in.source, in.cad->network_points, in.cad->network_features,
+                                                   kCoarseIterations, workspace, kThreads);
+  const Eigen::Index dim = coarse.source_context.rows();
+  if (dim == 0) {
+    state.SkipWithError("the model has no local-context branch");
+    return;
+  }
+  const Eigen::MatrixXf cad_context = in.cad->network_features.bottomRows(dim);
+  double hypotheses = 0;
+  for (auto _ : state) {
+    const std::vector<PoseHypothesis> found =
+        ContextHypotheses(in.source, coarse.source_context, in.cad->network_points, cad_context);
+    hypotheses += static_cast<double>(found.size());
+    benchmark::DoNotOptimize(found.data());
+  }
+  state.counters["hypotheses"] = benchmark::Counter(hypotheses, benchmark::Counter::kAvgIterations);
 }
 
 // The bundled library as the server loads it at start-up, with M = N network points.
@@ -72,6 +97,7 @@ void RegisterPipelineBenchmarks(MicroWorld& world) {
   };
   auto bind = [&](auto stage) { return [&world, stage](benchmark::State& s) { stage(s, world); }; };
   each_n(benchmark::RegisterBenchmark("gicp", bind(Gicp)));
+  each_n(benchmark::RegisterBenchmark("global_hypotheses", bind(GlobalHypotheses)));
   each_n(benchmark::RegisterBenchmark("cad_library_load", bind(CadLibraryLoad)));
   each_n(benchmark::RegisterBenchmark("registrar", bind(RegistrarRegister)));
 }

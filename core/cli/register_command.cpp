@@ -30,6 +30,7 @@ struct RegisterArgs {
   double fine_retry_turn = RegistrationOptions{}.fine_retry_turn_deg;
   int fine_retry_shifts = RegistrationOptions{}.fine_retry_shift_steps;
   int fine_retry_probe_iterations = RegistrationOptions{}.fine_retry_probe_iterations;
+  int fine_retry_global = RegistrationOptions{}.fine_retry_global_starts;
   uint64_t seed = 0;
   bool json = false;
 };
@@ -109,6 +110,7 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
   options.fine_retry_turn_deg = args.fine_retry_turn;
   options.fine_retry_shift_steps = args.fine_retry_shifts;
   options.fine_retry_probe_iterations = args.fine_retry_probe_iterations;
+  options.fine_retry_global_starts = args.fine_retry_global;
   options.threads = args.threads;
   if (args.tolerance > 0) options.tolerance = args.tolerance;
   else if (args.tolerance < 0) throw Error(ErrorCode::kInvalidArgument, "--tolerance must be positive");
@@ -176,6 +178,9 @@ Command AddRegisterCommand(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--fine-retry-probe-iterations", args->fine_retry_probe_iterations,
                   "GICP iterations of each retry probe (more: slower, converges from further)")
+      ->capture_default_str();
+  sub->add_option("--fine-retry-global", args->fine_retry_global,
+                  "Global starts from the network's local descriptors, the retry's last resort (0-16; 0: none)")
       ->capture_default_str();
   sub->add_option("--seed", args->seed, "Subsampling seed")->capture_default_str();
   sub->add_option("--threads", args->threads, "Threads for this registration")->capture_default_str();

@@ -139,6 +139,39 @@ TEST_F(BundledSampleTest, FitnessRetryReachesAStartThatSlidFarAlongThePart) {
   EXPECT_GE(rescued, 1) << "no axis defeated the near starts: the test would mean nothing";
 }
 
+TEST_F(BundledSampleTest, GlobalStartsRecoverAScanTurnedBeyondEveryLocalStart) {
+  // The scan handed over turned by 150 deg about each CAD axis in turn (a wrong
+  // initial guess): the network's soft matching and every local retry start stay
+  // far off; the hypotheses from its local descriptors do not depend on the start.
+  const PointCloud scan = ReadPointCloud(samples_ + "angle_bracket_scan.ply");
+  const Eigen::Matrix4d truth = ReadTransform(samples_ + "angle_bracket_scan.pose.txt");
+  const Eigen::Vector3d centroid = cad_->evaluation_points.rowwise().mean().cast<double>();
+  const Registrar registrar(net_);
+  int rescued = 0;
+  for (int axis = 0; axis < 3; ++axis) {
+    Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
+    turn.topLeftCorner<3, 3>() =
+        Eigen::AngleAxisd(150.0 * std::numbers::pi / 180.0, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+    turn.topRightCorner<3, 1>() = centroid - turn.topLeftCorner<3, 3>() * centroid;
+    RegistrationOptions options;
+    options.initial_guess = turn * truth;
+    options.fine_retry_global_starts = 0;
+    const RegistrationResult local = registrar.Register(scan, *cad_, options);
+    options.fine_retry_global_starts = RegistrationOptions{}.fine_retry_global_starts;
+    const RegistrationResult global = registrar.Register(scan, *cad_, options);
+    // Without global starts: the first run, 6 + 6 + 18 probes, the best refined.
+    EXPECT_LE(local.fine_attempts, 32) << axis;
+    EXPECT_LE(global.fine_attempts, local.fine_attempts + 4) << axis;
+    if (local.quality.fitness >= 0.8) continue;  // the local starts reached it from this side
+    EXPECT_GT(global.fine_attempts, local.fine_attempts) << axis << ": the global starts must have been probed";
+    EXPECT_GT(global.quality.fitness, 0.95) << axis;
+    EXPECT_LT(RotationErrorDeg(truth.topLeftCorner<3, 3>(), global.transform.topLeftCorner<3, 3>()), 1.0) << axis;
+    EXPECT_LT(TranslationError(truth.topRightCorner<3, 1>(), global.transform.topRightCorner<3, 1>()), 0.5) << axis;
+    ++rescued;
+  }
+  EXPECT_GE(rescued, 2) << "the local starts reached the truth from most turns: the test would mean little";
+}
+
 TEST_F(BundledSampleTest, RetryThresholdOutsideZeroOneIsRejected) {
   RegistrationOptions o;
   o.fine_retry_below_fitness = 1.5;
@@ -159,6 +192,11 @@ TEST_F(BundledSampleTest, RetryThresholdOutsideZeroOneIsRejected) {
   EXPECT_THROW(ValidateOptions(o), Error);
   o = RegistrationOptions{};
   o.fine_retry_probe_iterations = 0;
+  EXPECT_THROW(ValidateOptions(o), Error);
+  o = RegistrationOptions{};
+  o.fine_retry_global_starts = -1;
+  EXPECT_THROW(ValidateOptions(o), Error);
+  o.fine_retry_global_starts = 17;
   EXPECT_THROW(ValidateOptions(o), Error);
 }
 

@@ -108,6 +108,7 @@ CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
     result.iterations.push_back(step);
   }
   result.match_weights = ws.correspondences.weights;
+  if (local_dim > 0) result.source_context = features.bottomRows(local_dim);
   return result;
 }
 

@@ -69,7 +69,8 @@ std::vector<Eigen::Matrix4f> ProbeStarts(const Eigen::Matrix4f& estimate, const 
 }  // namespace
 
 FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate,
-                                const FineSettings& settings, double tau_cad, const RetrySettings& retry) {
+                                const FineSettings& settings, double tau_cad, const RetrySettings& retry,
+                                const std::function<std::vector<Eigen::Matrix4f>()>& global_starts) {
   FineStageResult best;
   // The scan's KD-tree and covariances, once for every run below.
   const std::shared_ptr<const FineSource> prepared = FineSource::Build(source, settings);
@@ -84,19 +85,27 @@ FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const
   probe.max_iterations = retry.probe_iterations;
   std::optional<FineResult> best_probe;
   double best_probe_fitness = best.fitness;
+  const auto run_probes = [&](const std::vector<Eigen::Matrix4f>& starts, size_t from, size_t to) {
+    for (size_t i = from; i < to; ++i) {
+      FineResult run = RefineAlignment(*prepared, *cad.fine_target, starts[i], probe);
+      const double fitness = Fitness(source, cad, run.transform, tau_cad);
+      ++best.attempts;
+      if (fitness > best_probe_fitness) {
+        best_probe_fitness = fitness;
+        best_probe = run;
+      }
+    }
+  };
+  const auto fits = [&] { return best_probe_fitness >= retry.below_fitness; };
   const std::vector<Eigen::Matrix4f> starts = ProbeStarts(estimate, cad.fine_points, step, retry.turn_deg, retry.shift_steps);
   // Each group of starts only when no earlier probe fits (ProbeStarts).
   const size_t turned_end = kShiftedStarts + (retry.turn_deg > 0 ? kTurnedStarts : 0);
-  for (size_t i = 0; i < starts.size(); ++i) {
-    if ((i == kShiftedStarts || i == turned_end) && best_probe_fitness >= retry.below_fitness) break;
-    const Eigen::Matrix4f& start = starts[i];
-    FineResult run = RefineAlignment(*prepared, *cad.fine_target, start, probe);
-    const double fitness = Fitness(source, cad, run.transform, tau_cad);
-    ++best.attempts;
-    if (fitness > best_probe_fitness) {
-      best_probe_fitness = fitness;
-      best_probe = run;
-    }
+  run_probes(starts, 0, kShiftedStarts);
+  if (!fits()) run_probes(starts, kShiftedStarts, turned_end);
+  if (!fits()) run_probes(starts, turned_end, starts.size());
+  if (!fits() && global_starts) {
+    const std::vector<Eigen::Matrix4f> global = global_starts();
+    run_probes(global, 0, global.size());
   }
   if (best_probe) {
     FineResult run = RefineAlignment(*prepared, *cad.fine_target, best_probe->transform, settings);

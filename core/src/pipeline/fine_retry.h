@@ -1,6 +1,9 @@
 #pragma once
 // The fine stage with its fitness retry (RegistrationOptions::fine_retry_below_fitness).
 
+#include <functional>
+#include <vector>
+
 #include "r3pm/pipeline/cad_library.h"
 #include "r3pm/refine/fine_registration.h"
 
@@ -25,10 +28,13 @@ struct RetrySettings {
 // each group only while no probe has reached it: six starts shifted by one step
 // (settings.max_correspondence_distance) along the CAD's principal axes; six
 // turned by +-turn_deg about them; six for each further step up to shift_steps.
+// Last, when still nothing fits, from `global_starts()` (called only then; may
+// be empty): poses that do not depend on the estimate.
 // Each probe runs probe_iterations; the best is refined fully, and
 // whichever result fits best is kept (ties: the first). The scan's KD-tree and
 // covariances are built once for all of these runs.
 FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate,
-                                const FineSettings& settings, double tau_cad, const RetrySettings& retry);
+                                const FineSettings& settings, double tau_cad, const RetrySettings& retry,
+                                const std::function<std::vector<Eigen::Matrix4f>()>& global_starts = {});
 
 }  // namespace r3pm

@@ -7,6 +7,7 @@
 #include "r3pm/common/rigid.h"
 #include "r3pm/common/stopwatch.h"
 #include "r3pm/geometry/preprocess.h"
+#include "r3pm/net/context_hypotheses.h"
 
 namespace r3pm {
 namespace {
@@ -122,7 +123,25 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
   if (options.fine.method != FineMethod::kNone) {
     const RetrySettings retry{options.fine_retry_below_fitness, options.fine_retry_turn_deg,
                               options.fine_retry_shift_steps, options.fine_retry_probe_iterations};
-    const FineStageResult fine = RefineWithRetry(fine_source.points, cad, estimate, options.fine, tau_scan * s, retry);
+    // Global starts from the network's local descriptors: computed only if the
+    // retry gets that far, from the clouds the network saw.
+    const Eigen::Index context_dim = result.coarse.source_context.rows();
+    std::function<std::vector<Eigen::Matrix4f>()> global_starts;
+    if (options.fine_retry_global_starts > 0 && context_dim > 0 && cad.network_features.rows() >= context_dim) {
+      global_starts = [&] {
+        ContextHypothesisOptions h;
+        h.max_hypotheses = options.fine_retry_global_starts;
+        h.seed = options.seed;
+        std::vector<Eigen::Matrix4f> starts;
+        for (const PoseHypothesis& p :
+             ContextHypotheses(network_source.points, result.coarse.source_context, cad.network_points,
+                               cad.network_features.bottomRows(context_dim), h))
+          starts.push_back(p.transform);
+        return starts;
+      };
+    }
+    const FineStageResult fine =
+        RefineWithRetry(fine_source.points, cad, estimate, options.fine, tau_scan * s, retry, global_starts);
     result.fine = fine.fine;
     result.fine_attempts = fine.attempts;
     estimate = result.fine.transform;

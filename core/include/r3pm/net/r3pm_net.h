@@ -44,6 +44,9 @@ struct CoarseResult {
   Eigen::Matrix4f transform = Eigen::Matrix4f::Identity();  // source -> CAD, normalized units
   std::vector<CoarseIteration> iterations;
   Eigen::VectorXf match_weights;  // row sums of M in the last iteration (per source point)
+  // The source's local-context descriptors (D_local x N, pose-invariant; the
+  // bottom rows of Features()); empty in the paper's variant.
+  Eigen::MatrixXf source_context;
 };
 
 class R3pmNet {

@@ -55,6 +55,11 @@ struct RegistrationOptions {
   // P1-partial 86.9 % at 10 against 90.3 % at 30, at 155 against 271 ms median;
   // P2 at 45 deg 62 % either way, p90 240 against 385 ms. [1, 1000].
   int fine_retry_probe_iterations = 10;
+  // Last, when still nothing fits: up to this many global pose hypotheses from
+  // the network's pose-invariant local descriptors (context_hypotheses.h), for a
+  // coarse estimate further off than any local start reaches. Needs the
+  // context variant and coarse = r3pm. 0 disables. [0, 16].
+  int fine_retry_global_starts = 4;
   std::optional<double> tolerance;     // tau in scan units; default 1 % of the CAD bbox diagonal
   uint64_t seed = 0;                   // subsampling seed: same seed + input -> same result
   // Factor converting scan coordinates into CAD units (1 = same unit).
