@@ -136,17 +136,16 @@ int main(int argc, char** argv) {
     r3pm::Architecture arch = r3pm::ArchitectureForVariant(variant);
     arch.global_feature = r3pm::GlobalFeatureModeFromString(global_feature);
     // Resuming and fine-tuning continue the network they start from.
-    const std::filesystem::path start = s.resume ? s.out_dir / "checkpoint.r3w" : s.init;
-    if (!start.empty()) {
-      const r3pm::Architecture from = r3pm::LoadWeights(start).architecture;
+    const r3pm::Weights start = r3pm::train::StartWeights(arch, s);
+    if (s.resume || !s.init.empty()) {
+      const std::filesystem::path file = s.resume ? s.out_dir / "checkpoint.r3w" : s.init;
       const bool chosen = app.get_option("--variant")->count() > 0 || app.get_option("--global-feature")->count() > 0;
-      if (chosen && !arch.Difference(from).empty())
+      if (chosen && !arch.Difference(start.architecture).empty())
         throw r3pm::Error(r3pm::ErrorCode::kInvalidArgument,
-                          start.string() + " is a different network than --variant/--global-feature ask for (" +
-                              arch.Difference(from) + ")");
-      arch = from;
+                          file.string() + " is a different network than --variant/--global-feature ask for (" +
+                              arch.Difference(start.architecture) + ")");
     }
-    const auto summary = r3pm::train::Train(arch, train_pool, validation, s);
+    const auto summary = r3pm::train::Train(start, train_pool, validation, s);
     std::cout << "done: " << summary.steps << " steps in " << summary.wall_seconds / 60 << " min; loss "
               << summary.first_loss << " -> " << summary.last_loss << "; best validation RRE "
               << summary.best_val_rre << " deg at step " << summary.best_step << "\n";

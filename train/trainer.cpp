@@ -101,8 +101,19 @@ std::vector<double> ValidationRre(const R3pmNetTorch& model, const std::vector<B
   return rre;
 }
 
+Weights StartWeights(const Architecture& architecture, const TrainerSettings& settings) {
+  if (settings.resume) return LoadWeights(settings.out_dir / "checkpoint.r3w");
+  if (!settings.init.empty()) return LoadWeights(settings.init);
+  return RandomWeights(architecture, settings.seed);
+}
+
 TrainingSummary Train(const Architecture& architecture, const ShapePool& train_pool,
                       const std::vector<Batch>& validation, const TrainerSettings& settings) {
+  return Train(StartWeights(architecture, settings), train_pool, validation, settings);
+}
+
+TrainingSummary Train(const Weights& initial, const ShapePool& train_pool, const std::vector<Batch>& validation,
+                      const TrainerSettings& settings) {
   // The N x M affinities are freed and re-allocated every step; keep them off
   // fresh mmaps, which cost up to 15x in page faults (TOOLCHAIN.md).
   mallopt(M_MMAP_MAX, 0);
@@ -120,17 +131,15 @@ TrainingSummary Train(const Architecture& architecture, const ShapePool& train_p
   const auto state_file = settings.out_dir / "state.json";
   const auto best_file = settings.out_dir / "best.r3w";
 
+  const Architecture& architecture = initial.architecture;
   R3pmNetTorch model(architecture);
+  model.LoadWeights(initial);
   RunState state;
   if (settings.resume) {
-    model.LoadWeights(LoadWeights(checkpoint));
     state = LoadState(state_file);
     std::cout << "resumed at step " << state.step << " (" << state.elapsed_s / 60 << " min trained)\n";
   } else if (!settings.init.empty()) {
-    model.LoadWeights(LoadWeights(settings.init));
     std::cout << "initialised from " << settings.init << "\n";
-  } else {
-    model.LoadWeights(RandomWeights(architecture, settings.seed));
   }
   torch::optim::Adam optimizer(model.parameters(), torch::optim::AdamOptions(settings.learning_rate));
   if (settings.resume && std::filesystem::exists(optimizer_file)) torch::load(optimizer, optimizer_file.string());

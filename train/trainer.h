@@ -52,6 +52,14 @@ double LearningRateAt(const TrainerSettings& settings, int64_t step);
 // Validation RRE (degrees) per pair, network alone, torch forward.
 std::vector<double> ValidationRre(const R3pmNetTorch& model, const std::vector<Batch>& val, int iterations);
 
+// The weights a run starts from: out_dir's checkpoint when resuming, else
+// `init`, else seeded random weights of `architecture`. Reads the file once.
+Weights StartWeights(const Architecture& architecture, const TrainerSettings& settings);
+
+// Trains the network of `initial` (StartWeights; its architecture is the run's).
+TrainingSummary Train(const Weights& initial, const ShapePool& train_pool, const std::vector<Batch>& validation,
+                      const TrainerSettings& settings);
+// The same from StartWeights(architecture, settings).
 TrainingSummary Train(const Architecture& architecture, const ShapePool& train_pool,
                       const std::vector<Batch>& validation, const TrainerSettings& settings);
 
