@@ -58,7 +58,9 @@ struct RegistrationOptions {
   // Last, when still nothing fits: up to this many global pose hypotheses from
   // the network's pose-invariant local descriptors (context_hypotheses.h), for a
   // coarse estimate further off than any local start reaches. Needs the
-  // context variant and coarse = r3pm. 0 disables. [0, 16].
+  // context variant and coarse = r3pm. Measured with r3pm-bench (r3pm+gicp, 0
+  // against 4): P1-partial 86.9 -> 96.0 %, P2 at 180 deg 31 -> 41 %, at 45 deg
+  // 62 -> 63 %; 2.4 ms plus four short GICP runs, on poor fits only. 0 disables. [0, 16].
   int fine_retry_global_starts = 4;
   std::optional<double> tolerance;     // tau in scan units; default 1 % of the CAD bbox diagonal
   uint64_t seed = 0;                   // subsampling seed: same seed + input -> same result
@@ -94,7 +96,7 @@ struct RegistrationResult {
   StageTimes times;
   CoarseResult coarse;                 // diagnostics, normalized units
   FineResult fine;                     // diagnostics, normalized units
-  int fine_attempts = 0;               // GICP runs: 1, or 7-8 when the fitness retry ran
+  int fine_attempts = 0;               // GICP runs: 1 without a retry, up to 36 with every retry group
 };
 
 // The fewest valid scan points a request may have.
