@@ -30,6 +30,22 @@ std::string Fixed(double value, int decimals) {
   return buffer;
 }
 
+// A part's verified symmetry, in words.
+std::string SymmetryText(const v1::CadModelInfo& m) {
+  std::ostringstream out;
+  if (m.turned_axis_size() == 3) {
+    out << "turned about (" << Fixed(m.turned_axis(0), 3) << ", " << Fixed(m.turned_axis(1), 3) << ", "
+        << Fixed(m.turned_axis(2), 3) << ")" << (m.symmetry_rotations() >= 2 ? " and end for end" : "");
+  } else if (m.symmetry_rotations() == 0) {
+    out << "symmetry not determined";
+  } else if (m.symmetry_rotations() == 1) {
+    out << "no symmetry";
+  } else {
+    out << "symmetry " << m.symmetry_rotations() << " rotations";
+  }
+  return out.str();
+}
+
 }  // namespace
 
 std::string ToJson(const google::protobuf::Message& message) {
@@ -79,7 +95,7 @@ std::string FormatCadModels(const v1::ListCadModelsResponse& models) {
   for (const v1::CadModelInfo& m : models.models()) {
     out << m.cad_id() << "  " << m.source_file() << "  unit " << UnitName(m.unit())
         << "  bbox diagonal " << Fixed(m.bounding_box_diagonal(), 2) << "  triangles "
-        << m.mesh_triangles() << "\n";
+        << m.mesh_triangles() << "  " << SymmetryText(m) << "\n";
   }
   return out.str();
 }

@@ -201,6 +201,9 @@ grpc::ServerUnaryReactor* RegistrationServiceImpl::ListCadModels(
     info->set_bounding_box_diagonal(cad.bounding_box_diagonal);
     info->set_mesh_triangles(static_cast<uint64_t>(cad.mesh_triangles));
     info->set_source_file(cad.source.filename().string());
+    info->set_symmetry_rotations(static_cast<uint32_t>(cad.symmetry.transforms.size()));
+    if (cad.symmetry.revolution_axis)
+      for (int k = 0; k < 3; ++k) info->add_turned_axis((*cad.symmetry.revolution_axis)(k));
   }
   reactor->Finish(grpc::Status::OK);
   return reactor;

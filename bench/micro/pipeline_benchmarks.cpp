@@ -3,6 +3,7 @@
 // server worker makes it.
 
 #include "micro_benchmarks.h"
+#include "r3pm/geometry/self_symmetry.h"
 #include "r3pm/net/context_hypotheses.h"
 #include "r3pm/pipeline/registrar.h"
 #include "r3pm/refine/fine_registration.h"
@@ -46,6 +47,21 @@ void GlobalHypotheses(benchmark::State& state, MicroWorld& world) {
     benchmark::DoNotOptimize(found.data());
   }
   state.counters["hypotheses"] = benchmark::Counter(hypotheses, benchmark::Counter::kAvgIterations);
+}
+
+// The CAD library's symmetry search on the bracket's fine sample (CAD units),
+// part of every model's load; it does not depend on N.
+void CadSymmetry(benchmark::State& state, MicroWorld& world) {
+  const CadModel& cad = *world.Inputs(state.range(0)).cad;
+  const Points sample = cad.normalization.Inverse().Apply(cad.fine_points);
+  size_t found = 0;
+  for (auto _ : state) {
+    const SelfSymmetry s = FindSelfSymmetries(sample, {.size_slack = 0.002});
+    found = s.transforms.size();
+    benchmark::DoNotOptimize(found);
+  }
+  state.counters["points"] = static_cast<double>(sample.cols());
+  state.counters["rotations"] = static_cast<double>(found);
 }
 
 // The bundled library as the server loads it at start-up, with M = N network points.
@@ -99,6 +115,7 @@ void RegisterPipelineBenchmarks(MicroWorld& world) {
   each_n(benchmark::RegisterBenchmark("gicp", bind(Gicp)));
   each_n(benchmark::RegisterBenchmark("global_hypotheses", bind(GlobalHypotheses)));
   each_n(benchmark::RegisterBenchmark("cad_library_load", bind(CadLibraryLoad)));
+  benchmark::RegisterBenchmark("cad_symmetry", bind(CadSymmetry))->Arg(512)->ArgName("N")->Unit(benchmark::kMillisecond);
   each_n(benchmark::RegisterBenchmark("registrar", bind(RegistrarRegister)));
 }
 

@@ -1,7 +1,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
+#include <numbers>
 
 #include "pipeline/pipeline_fixtures.h"
 #include "r3pm/common/error.h"
@@ -32,6 +34,60 @@ TEST(CadLibraryTest, LoadsADirectoryAndReportsBadFilesByName) {
   EXPECT_NEAR(flange.network_points.colwise().norm().maxCoeff(), 1.0, 0.05);
   EXPECT_NE(flange.fine_target, nullptr);
   EXPECT_EQ(flange.unit, LengthUnit::kMillimetre);
+}
+
+TEST(CadLibraryTest, BundledPartsReportTheirVerifiedSymmetries) {
+  // The bundled library, loaded as the service loads it (default settings).
+  const CadLibrary library = CadLibrary::LoadDirectory(R3PM_DEFAULT_CAD_DIR, nullptr);
+  const auto rotations = [&](const std::string& id) { return library.Get(id).symmetry.transforms.size(); };
+  const auto turned = [&](const std::string& id) { return library.Get(id).symmetry.revolution_axis.has_value(); };
+  EXPECT_EQ(rotations("angle_bracket"), 1u);  // no symmetry
+  EXPECT_FALSE(turned("angle_bracket"));
+  EXPECT_EQ(rotations("flange"), 6u);  // six bolt holes on a one-sided flange: C6
+  EXPECT_FALSE(turned("flange")) << "the holes break the turns";
+  ASSERT_TRUE(turned("shaft"));  // a plain round bar, chamfered at both ends
+  EXPECT_EQ(rotations("shaft"), 2u) << "and it may be turned end for end";
+  // The axis is in CAD coordinates: the bar's long direction.
+  const CadModel& shaft = library.Get("shaft");
+  const Eigen::Vector3f extent =
+      shaft.evaluation_points.rowwise().maxCoeff() - shaft.evaluation_points.rowwise().minCoeff();
+  Eigen::Index longest = 0;
+  extent.maxCoeff(&longest);
+  EXPECT_GT(std::abs((*shaft.symmetry.revolution_axis)(longest)), 0.999);
+  // Every reported map keeps the CAD's own dense evaluation cloud on itself to
+  // within the service's default inlier distance (1 % of the diagonal) on
+  // average: registrations that differ by it are not told apart. A map that is
+  // no symmetry (the bracket's half turn) moves it much further.
+  const auto mean_displacement = [](const CadModel& cad, const Eigen::Matrix4d& t) {
+    const Points moved = (t.topLeftCorner<3, 3>().cast<float>() * cad.evaluation_points).colwise() +
+                         t.topRightCorner<3, 1>().cast<float>();
+    double sum = 0;
+    for (Eigen::Index i = 0; i < moved.cols(); i += 16)
+      sum += std::sqrt(cad.evaluation_tree.Nearest(moved.col(i)).squared_distance);
+    return sum / static_cast<double>((moved.cols() + 15) / 16) / cad.bounding_box_diagonal;
+  };
+  for (const std::string& id : library.ids()) {
+    const CadModel& cad = library.Get(id);
+    for (const Eigen::Matrix4d& t : cad.symmetry.transforms) EXPECT_LT(mean_displacement(cad, t), 0.01) << id;
+  }
+  const CadModel& bracket = library.Get("angle_bracket");
+  const Eigen::Vector3d centre = bracket.evaluation_points.rowwise().mean().cast<double>();
+  Eigen::Matrix4d half_turn = Eigen::Matrix4d::Identity();
+  half_turn.topLeftCorner<3, 3>() = Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  half_turn.topRightCorner<3, 1>() = centre - half_turn.topLeftCorner<3, 3>() * centre;
+  EXPECT_GT(mean_displacement(bracket, half_turn), 0.03);
+}
+
+TEST(CadLibraryTest, TessellationSlackIsWhatFindsTheBundledFlangesSixFoldAxis) {
+  // The bundled flange's mesh is only nearly six-fold; judged on its sample as
+  // it is, the turns fail, with the library's slack they pass.
+  const CadLibrary library = CadLibrary::LoadDirectory(R3PM_DEFAULT_CAD_DIR, nullptr);
+  const CadModel& flange = library.Get("flange");
+  const Points sample = flange.normalization.Inverse().Apply(flange.fine_points);  // CAD units, as the library saw it
+  const uint64_t seed = CadLibrarySettings{}.seed;
+  EXPECT_EQ(FindSelfSymmetries(sample, {.seed = seed}).transforms.size(), 1u);
+  EXPECT_EQ(FindSelfSymmetries(sample, {.size_slack = 0.002, .seed = seed}).transforms.size(), 6u);
+  EXPECT_THROW(FindSelfSymmetries(sample, {.size_slack = 0.06, .seed = seed}), Error);
 }
 
 TEST(CadLibraryTest, UnknownIdNamesIt) {

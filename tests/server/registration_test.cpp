@@ -247,6 +247,9 @@ TEST(Registration, ListCadModelsReturnsTheLoadedLibrary) {
     EXPECT_NEAR(m.bounding_box_diagonal(), World().library.Get(m.cad_id()).bounding_box_diagonal,
                 1e-4);
     EXPECT_GT(m.mesh_triangles(), 0u);
+    const CadModel& cad = World().library.Get(m.cad_id());
+    EXPECT_EQ(m.symmetry_rotations(), cad.symmetry.transforms.size());
+    EXPECT_EQ(m.turned_axis_size(), cad.symmetry.revolution_axis ? 3 : 0) << m.cad_id();
   }
   EXPECT_EQ(ids, World().library.ids());
 }
@@ -276,6 +279,18 @@ TEST(Registration, CppClientListsInfoAndHealth) {
   const ProcessResult list = RunProcess({R3PM_CLIENT_BINARY, "--server", SharedAddress(), "list"});
   ASSERT_EQ(list.exit_code, 0) << list.err;
   EXPECT_THAT(list.out, ::testing::HasSubstr("square_peg"));
+  // Each line ends with the part's verified symmetry, as the library found it.
+  for (const std::string& id : World().library.ids()) {
+    const SelfSymmetry& symmetry = World().library.Get(id).symmetry;
+    const std::string words = symmetry.revolution_axis          ? "turned about ("
+                              : symmetry.transforms.size() == 1 ? "no symmetry"
+                              : symmetry.transforms.empty()     ? "symmetry not determined"
+                                  : "symmetry " + std::to_string(symmetry.transforms.size()) + " rotations";
+    const size_t line = list.out.find(id + "  ");
+    ASSERT_NE(line, std::string::npos) << id;
+    EXPECT_NE(list.out.substr(line, list.out.find('\n', line) - line).find(words), std::string::npos)
+        << id << ": " << words;
+  }
   const ProcessResult info =
       RunProcess({R3PM_CLIENT_BINARY, "--server", SharedAddress(), "--json", "info"});
   ASSERT_EQ(info.exit_code, 0) << info.err;

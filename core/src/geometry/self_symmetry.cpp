@@ -43,7 +43,8 @@ Eigen::Matrix3d Turn(const Eigen::Vector3d& axis, double deg) {
 // (every self-map of a solid fixes its centroid, so candidates are pure rotations).
 class SymmetryCheck {
  public:
-  SymmetryCheck(const Points& centred, uint64_t seed) {
+  SymmetryCheck(const Points& centred, uint64_t seed, double size_slack)
+      : slack_(size_slack * std::sqrt(centred.squaredNorm() / static_cast<double>(centred.cols()))) {
     std::vector<Eigen::Index> order(static_cast<size_t>(centred.cols()));
     for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<Eigen::Index>(i);
     Rng rng(seed);
@@ -101,8 +102,8 @@ class SymmetryCheck {
   // share of turned points off the surface (farther than kFarBaselines) is
   // bounded too; randomly placed surface points have almost none.
   bool Confirms(const Eigen::Matrix3d& r, const SelfSymmetryOptions& options) const {
-    const Stats s = Measure(r.cast<float>(), query_, query_.cols(), kFarBaselines * baseline_);
-    return s.mean <= options.tolerance * baseline_ && s.far_share <= options.max_off_surface;
+    const Stats s = Measure(r.cast<float>(), query_, query_.cols(), kFarBaselines * baseline_ + slack_);
+    return s.mean <= options.tolerance * baseline_ + slack_ && s.far_share <= options.max_off_surface;
   }
 
  private:
@@ -127,6 +128,7 @@ class SymmetryCheck {
 
   Points query_;
   KdTree reference_;
+  double slack_ = 0;  // SelfSymmetryOptions::size_slack of the RMS radius
   double baseline_ = 0;
 };
 
@@ -237,6 +239,9 @@ SelfSymmetry FindSelfSymmetries(const Points& surface, const SelfSymmetryOptions
   if (!(options.equal_moments > 0.0 && options.equal_moments <= 0.5))
     throw Error(ErrorCode::kInvalidArgument, "FindSelfSymmetries: equal_moments must be in (0, 0.5], got " +
                                                  std::to_string(options.equal_moments));
+  if (!(options.size_slack >= 0.0 && options.size_slack <= 0.05))
+    throw Error(ErrorCode::kInvalidArgument, "FindSelfSymmetries: size_slack must be in [0, 0.05], got " +
+                                                 std::to_string(options.size_slack));
   if (surface.cols() < kMinPoints)
     throw Error(ErrorCode::kInvalidArgument, "FindSelfSymmetries: need at least " + std::to_string(kMinPoints) +
                                                  " surface points, got " + std::to_string(surface.cols()));
@@ -252,7 +257,7 @@ SelfSymmetry FindSelfSymmetries(const Points& surface, const SelfSymmetryOptions
   if (!(lambda(1) > 1e-12 * lambda(2)))
     throw Error(ErrorCode::kInvalidArgument, "FindSelfSymmetries: the surface sample lies on one line");
 
-  const SymmetryCheck check(centred, options.seed);
+  const SymmetryCheck check(centred, options.seed, options.size_slack);
   SymmetrySet set(check, options);
   SelfSymmetry result;
   for (int i = 0; i < 3; ++i) {

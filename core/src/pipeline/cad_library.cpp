@@ -74,6 +74,15 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   model->fine_points = Normalized(model->normalization, fine.points);
   // Built whatever the default method is: each request may ask for GICP or ICP.
   model->fine_target = FineTarget::Build(model->fine_points, settings.fine);
+  try {
+    // A tessellated mesh of a six-fold flange is not exactly six-fold; 0.2 % of
+    // the part's radius is below what a scan resolves (the bundled flange needs
+    // it on its default sample), so poses that far apart are not told apart.
+    constexpr double kTessellationSlack = 0.002;
+    model->symmetry = FindSelfSymmetries(fine.points, {.size_slack = kTessellationSlack, .seed = settings.seed});
+  } catch (const Error&) {
+    model->symmetry = {};  // too few or collinear points: not determined, reported as such
+  }
   return model;
 }
 

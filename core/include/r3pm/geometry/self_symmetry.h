@@ -36,6 +36,11 @@ struct SelfSymmetryOptions {
   // Moments within this relative gap count as equal (an axis of 3+-fold symmetry
   // has exactly equal perpendicular moments; sampling blurs them). In (0, 0.5].
   double equal_moments = 0.08;
+  // Added to both distance bounds, as a fraction of the sample's RMS radius: a
+  // mesh of a symmetric part is itself only nearly symmetric (facets cut on a
+  // grid or by a CAD exporter), by a share of its size that a dense sample
+  // resolves. 0 (the default) judges the sample as it is. In [0, 0.05].
+  double size_slack = 0.0;
   uint64_t seed = 0;  // how the sample is split into halves
 };
 

@@ -12,6 +12,7 @@
 
 #include "r3pm/common/types.h"
 #include "r3pm/geometry/kdtree.h"
+#include "r3pm/geometry/self_symmetry.h"
 #include "r3pm/pipeline/units.h"
 #include "r3pm/refine/fine_registration.h"
 
@@ -50,6 +51,10 @@ struct CadModel {
   Eigen::MatrixXf network_features;  // D x M, phi(network_points); empty without a network
   Points fine_points;              // normalized
   std::shared_ptr<const FineTarget> fine_target;
+  // The rotations that map the part onto itself, in CAD units (FindSelfSymmetries
+  // on the fine sample): a registration is determined only up to them. Empty
+  // transforms when the sample is too small (< 64 points) or degenerate to tell.
+  SelfSymmetry symmetry;
 };
 
 // A problem with one file of a directory; the rest still loads.
