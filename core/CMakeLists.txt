@@ -21,7 +21,7 @@ r3pm_core_library(r3pm_metrics metrics)
 target_link_libraries(r3pm_metrics PUBLIC r3pm_geometry)
 
 r3pm_core_library(r3pm_net net)
-target_link_libraries(r3pm_net PUBLIC r3pm_common r3pm_geometry PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(r3pm_net PUBLIC r3pm_common r3pm_geometry PRIVATE r3pm_metrics nlohmann_json::nlohmann_json)
 
 r3pm_core_library(r3pm_synth synth)
 target_link_libraries(r3pm_synth PUBLIC r3pm_common r3pm_geometry r3pm_io)

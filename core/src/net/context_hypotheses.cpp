@@ -3,11 +3,11 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <string>
 
 #include "r3pm/common/error.h"
 #include "r3pm/common/random.h"
+#include "r3pm/metrics/metrics.h"
 #include "r3pm/net/kabsch.h"
 
 namespace r3pm {
@@ -96,24 +96,22 @@ Gathered Gather(const Points& source, const Points& cad, const std::vector<Corre
   return g;
 }
 
-int CountInliers(const Gathered& g, const Eigen::Matrix4f& transform, float distance) {
+// Squared residual of each correspondence under `transform`.
+Eigen::VectorXf SquaredResiduals(const Gathered& g, const Eigen::Matrix4f& transform) {
   const Points moved = (transform.topLeftCorner<3, 3>() * g.source).colwise() + transform.topRightCorner<3, 1>();
-  return static_cast<int>(((moved - g.cad).colwise().squaredNorm().array() < distance * distance).count());
+  return (moved - g.cad).colwise().squaredNorm().transpose();
+}
+
+int CountInliers(const Gathered& g, const Eigen::Matrix4f& transform, float distance) {
+  return static_cast<int>((SquaredResiduals(g, transform).array() < distance * distance).count());
 }
 
 std::vector<size_t> Inliers(const Gathered& g, const Eigen::Matrix4f& transform, float distance) {
-  const Points moved = (transform.topLeftCorner<3, 3>() * g.source).colwise() + transform.topRightCorner<3, 1>();
-  const Eigen::VectorXf d2 = (moved - g.cad).colwise().squaredNorm().transpose();
+  const Eigen::VectorXf d2 = SquaredResiduals(g, transform);
   std::vector<size_t> inliers;
   for (Eigen::Index k = 0; k < d2.size(); ++k)
     if (d2(k) < distance * distance) inliers.push_back(static_cast<size_t>(k));
   return inliers;
-}
-
-double RotationBetweenDeg(const Eigen::Matrix4f& a, const Eigen::Matrix4f& b) {
-  const Eigen::Matrix3d r = a.topLeftCorner<3, 3>().cast<double>().transpose() * b.topLeftCorner<3, 3>().cast<double>();
-  const double cosine = std::clamp((r.trace() - 1.0) / 2.0, -1.0, 1.0);
-  return std::acos(cosine) * 180.0 / std::numbers::pi;
 }
 
 }  // namespace
@@ -166,7 +164,7 @@ std::vector<PoseHypothesis> ContextHypotheses(const Points& source, const Eigen:
   std::vector<PoseHypothesis> distinct;
   const auto near_kept = [&](const Eigen::Matrix4f& t) {
     return std::any_of(distinct.begin(), distinct.end(), [&](const PoseHypothesis& d) {
-      return RotationBetweenDeg(d.transform, t) < options.distinct_rotation_deg &&
+      return RotationErrorDeg(d.transform.topLeftCorner<3, 3>().cast<double>(), t.topLeftCorner<3, 3>().cast<double>()) < options.distinct_rotation_deg &&
              (d.transform.topRightCorner<3, 1>() - t.topRightCorner<3, 1>()).norm() < options.inlier_distance;
     });
   };
