@@ -69,6 +69,16 @@ int main(int argc, char** argv) {
   app.add_option("--mix-partial", s.mix.p1_partial, "Weight of cropped + noisy pairs")->capture_default_str();
   app.add_option("--mix-scan", s.mix.p2, "Weight of simulated-scan pairs")->capture_default_str();
   app.add_option("--max-rotation", s.mix.max_rotation_deg, "Largest Euler angle of training poses")->capture_default_str();
+  app.add_option("--descriptor-loss", s.loss.descriptor,
+                 "Weight of the local-context descriptor term (context variant; 0: off)")
+      ->check(CLI::Range(0.0, 100.0))
+      ->capture_default_str();
+  app.add_option("--descriptor-sigma", s.loss.descriptor_sigma, "Spread of the descriptor term's soft positives")
+      ->check(CLI::Range(1e-3, 1.0))
+      ->capture_default_str();
+  app.add_option("--descriptor-temperature", s.loss.descriptor_temperature, "Temperature of the descriptor softmax")
+      ->check(CLI::Range(1e-3, 10.0))
+      ->capture_default_str();
   app.add_option("--global-feature", global_feature, "How phi's pooled vector enters descriptors: none | add")->capture_default_str();
   app.add_option("--variant", variant, "Network variant: paper | context (paper + local geometric context)")
       ->capture_default_str();

@@ -131,10 +131,13 @@ torch::Tensor ApplyTransform(const torch::Tensor& transform, const torch::Tensor
 ForwardOutput R3pmNetTorch::Forward(const torch::Tensor& source, const torch::Tensor& target,
                                     int iterations) const {
   ForwardOutput out;
-  out.target_features = Features(target);
+  out.target_local = LocalFeatures(target);
+  out.target_features = out.target_local.defined() ? torch::cat({PhiFeatures(target), out.target_local}, 2)
+                                                   : PhiFeatures(target);
   const torch::Tensor target_sq = out.target_features.pow(2).sum(2);  // B x M
   // Local context does not depend on the pose: once, from the source as given.
-  const torch::Tensor source_local = LocalFeatures(source);
+  out.source_local = LocalFeatures(source);
+  const torch::Tensor& source_local = out.source_local;
   torch::Tensor moved = source;
   for (int it = 0; it < iterations; ++it) {
     IterationOutput step;

@@ -25,6 +25,9 @@ struct ForwardOutput {
   std::vector<IterationOutput> iterations;
   torch::Tensor source_features;  // B x N x D of the last iteration
   torch::Tensor target_features;  // B x M x D
+  // The local-context part of the descriptors (B x N / M x D_local), which the
+  // pose does not change; undefined in the paper's variant.
+  torch::Tensor source_local, target_local;
 };
 
 class R3pmNetTorch : public torch::nn::Module {

@@ -71,6 +71,11 @@ void Export(const R3pmNetTorch& model, const TrainerSettings& settings, const Ru
                          {"seed", settings.seed},
                          {"mix", {{"p1", settings.mix.p1}, {"p1_partial", settings.mix.p1_partial},
                                   {"p2", settings.mix.p2}, {"max_rotation_deg", settings.mix.max_rotation_deg}}},
+                         {"loss", {{"feature_alignment", settings.loss.feature_alignment},
+                                   {"inlier", settings.loss.inlier},
+                                   {"descriptor", settings.loss.descriptor},
+                                   {"descriptor_sigma", settings.loss.descriptor_sigma},
+                                   {"descriptor_temperature", settings.loss.descriptor_temperature}}},
                          {"data", settings.data_description},
                          {"best_val_rre", state.best_val_rre}};
   w.metadata_json = meta.dump();
@@ -99,6 +104,15 @@ std::vector<double> ValidationRre(const R3pmNetTorch& model, const std::vector<B
     for (int64_t i = 0; i < angle.size(0); ++i) rre.push_back(angle[i].item<double>());
   }
   return rre;
+}
+
+double ValidationDescriptorHits(const R3pmNetTorch& model, const std::vector<Batch>& val, double radius) {
+  torch::NoGradGuard no_grad;
+  double sum = 0;
+  for (const Batch& b : val)
+    sum += DescriptorHitRate(model.LocalFeatures(b.source), model.LocalFeatures(b.target),
+                             ApplyTransform(b.gt, b.source), b.target, radius);
+  return val.empty() ? 0 : sum / static_cast<double>(val.size());
 }
 
 Weights StartWeights(const Architecture& architecture, const TrainerSettings& settings) {
@@ -178,7 +192,7 @@ TrainingSummary Train(const Weights& initial, const ShapePool& train_pool, const
     LossTerms loss;
     try {
       const ForwardOutput out = model.Forward(batch.source, batch.target, settings.train_iterations);
-      loss = R3pmLoss(out, batch.source, batch.gt, settings.loss);
+      loss = R3pmLoss(out, batch.source, batch.target, batch.gt, settings.loss);
       optimizer.zero_grad();
       loss.total.backward();
       optimizer.step();
@@ -202,7 +216,7 @@ TrainingSummary Train(const Weights& initial, const ShapePool& train_pool, const
       summary.last_loss = mean;
       std::cout << "step " << state.step << "  loss " << std::setprecision(4) << mean << " (reg "
                 << loss.registration.item<double>() << ", feat " << loss.feature_alignment.item<double>()
-                << ", inlier " << loss.inlier.item<double>() << ")  " << std::setprecision(3)
+                << ", inlier " << loss.inlier.item<double>() << ", desc " << loss.descriptor.item<double>() << ")  " << std::setprecision(3)
                 << window * settings.batch_size / dt << " pairs/s  lr " << lr << "  " << elapsed() / 60 << " min" << std::endl;
       window_loss = 0;
       window = 0;
@@ -213,7 +227,10 @@ TrainingSummary Train(const Weights& initial, const ShapePool& train_pool, const
       const auto rre = ValidationRre(model, validation, settings.val_iterations);
       const double mean = Mean(rre);
       std::cout << "validate step " << state.step << "  RRE mean " << mean << " median " << Median(rre)
-                << " deg over " << rre.size() << " pairs" << std::endl;
+                << " deg over " << rre.size() << " pairs";
+      if (architecture.has_local_context())
+        std::cout << "  descriptor hits " << 100 * ValidationDescriptorHits(model, validation) << " %";
+      std::cout << std::endl;
       if (mean < state.best_val_rre) {
         state.best_val_rre = mean;
         state.best_step = state.step;

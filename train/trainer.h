@@ -52,6 +52,11 @@ double LearningRateAt(const TrainerSettings& settings, int64_t step);
 // Validation RRE (degrees) per pair, network alone, torch forward.
 std::vector<double> ValidationRre(const R3pmNetTorch& model, const std::vector<Batch>& val, int iterations);
 
+// Mean DescriptorHitRate of the local-context descriptors over `val` (context
+// variant): the share of points whose cosine-nearest descriptor on the other
+// cloud is within `radius` of the true position, as the global starts use them.
+double ValidationDescriptorHits(const R3pmNetTorch& model, const std::vector<Batch>& val, double radius = 0.1);
+
 // The weights a run starts from: out_dir's checkpoint when resuming, else
 // `init`, else seeded random weights of `architecture`. Reads the file once.
 Weights StartWeights(const Architecture& architecture, const TrainerSettings& settings);

@@ -35,7 +35,7 @@ TEST_P(TrainingLoss, DecreasesOnAFixedBatch) {
   torch::optim::Adam optimizer(model.parameters(), torch::optim::AdamOptions(1e-3));
   std::vector<double> losses;
   for (int step = 0; step < 20; ++step) {
-    const LossTerms loss = R3pmLoss(model.Forward(batch.source, batch.target, 2), batch.source, batch.gt, {});
+    const LossTerms loss = R3pmLoss(model.Forward(batch.source, batch.target, 2), batch.source, batch.target, batch.gt, {});
     optimizer.zero_grad();
     loss.total.backward();
     optimizer.step();
