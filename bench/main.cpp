@@ -147,6 +147,11 @@ int main(int argc, char** argv) {
   app.add_option("--fine-retry-probe-iterations", fine_probe_iterations, "r3pm+gicp: GICP iterations of each retry probe")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
+  int fine_voted_starts = RegistrationOptions{}.fine_retry_voted_starts;
+  app.add_option("--fine-retry-voted", fine_voted_starts,
+                 "r3pm+gicp: starts at the translations voted for at the best fit's rotation (0: none)")
+      ->check(CLI::Range(0, 16))
+      ->capture_default_str();
   int fine_global_starts = RegistrationOptions{}.fine_retry_global_starts;
   app.add_option("--fine-retry-global", fine_global_starts,
                  "r3pm+gicp: global starts from the network's local descriptors, last in the retry (0: none)")
@@ -183,6 +188,7 @@ int main(int argc, char** argv) {
     settings.r3pm.fine_retry_turn_deg = fine_turn;
     settings.r3pm.fine_retry_shift_steps = fine_shifts;
     settings.r3pm.fine_retry_probe_iterations = fine_probe_iterations;
+    settings.r3pm.fine_retry_voted_starts = fine_voted_starts;
     settings.r3pm.fine_retry_global_starts = fine_global_starts;
     ValidateOptions(settings.r3pm);
 

@@ -4,6 +4,7 @@
 
 #include "micro_benchmarks.h"
 #include "r3pm/geometry/self_symmetry.h"
+#include "r3pm/geometry/translation_vote.h"
 #include "r3pm/net/context_hypotheses.h"
 #include "r3pm/pipeline/registrar.h"
 #include "r3pm/refine/fine_registration.h"
@@ -47,6 +48,25 @@ void GlobalHypotheses(benchmark::State& state, MicroWorld& world) {
     benchmark::DoNotOptimize(found.data());
   }
   state.counters["hypotheses"] = benchmark::Counter(hypotheses, benchmark::Counter::kAvgIterations);
+}
+
+// The retry's translation vote as it runs there: the scan's GICP points at the
+// network's estimate against the CAD's 4096-point fine sample, cells of half the
+// correspondence distance, twice the default voted starts as peaks. It does not
+// depend on N.
+void TranslationVote(benchmark::State& state, MicroWorld& world) {
+  const StageInputs& in = world.Inputs(state.range(0));
+  const Points moved = (in.coarse.topLeftCorner<3, 3>() * in.fine_source).colwise() + in.coarse.topRightCorner<3, 1>();
+  TranslationVoteOptions options;
+  options.cell = 0.5 * FineSettings{}.max_correspondence_distance;
+  options.max_peaks = 2 * RegistrationOptions{}.fine_retry_voted_starts;
+  size_t peaks = 0;
+  for (auto _ : state) {
+    const std::vector<TranslationPeak> found = VoteTranslations(moved, in.cad->fine_points, options);
+    peaks = found.size();
+    benchmark::DoNotOptimize(found.data());
+  }
+  state.counters["peaks"] = static_cast<double>(peaks);
 }
 
 // The CAD library's symmetry search on the bracket's fine sample (CAD units),
@@ -115,6 +135,7 @@ void RegisterPipelineBenchmarks(MicroWorld& world) {
   each_n(benchmark::RegisterBenchmark("gicp", bind(Gicp)));
   each_n(benchmark::RegisterBenchmark("global_hypotheses", bind(GlobalHypotheses)));
   each_n(benchmark::RegisterBenchmark("cad_library_load", bind(CadLibraryLoad)));
+  benchmark::RegisterBenchmark("translation_vote", bind(TranslationVote))->Arg(512)->ArgName("N")->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("cad_symmetry", bind(CadSymmetry))->Arg(512)->ArgName("N")->Unit(benchmark::kMillisecond);
   each_n(benchmark::RegisterBenchmark("registrar", bind(RegistrarRegister)));
 }

@@ -30,6 +30,7 @@ struct RegisterArgs {
   double fine_retry_turn = RegistrationOptions{}.fine_retry_turn_deg;
   int fine_retry_shifts = RegistrationOptions{}.fine_retry_shift_steps;
   int fine_retry_probe_iterations = RegistrationOptions{}.fine_retry_probe_iterations;
+  int fine_retry_voted = RegistrationOptions{}.fine_retry_voted_starts;
   int fine_retry_global = RegistrationOptions{}.fine_retry_global_starts;
   uint64_t seed = 0;
   bool json = false;
@@ -110,6 +111,7 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
   options.fine_retry_turn_deg = args.fine_retry_turn;
   options.fine_retry_shift_steps = args.fine_retry_shifts;
   options.fine_retry_probe_iterations = args.fine_retry_probe_iterations;
+  options.fine_retry_voted_starts = args.fine_retry_voted;
   options.fine_retry_global_starts = args.fine_retry_global;
   options.threads = args.threads;
   if (args.tolerance > 0) options.tolerance = args.tolerance;
@@ -178,6 +180,9 @@ Command AddRegisterCommand(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--fine-retry-probe-iterations", args->fine_retry_probe_iterations,
                   "GICP iterations of each retry probe (more: slower, converges from further)")
+      ->capture_default_str();
+  sub->add_option("--fine-retry-voted", args->fine_retry_voted,
+                  "Starts at the translations voted for at the best fit's rotation (0-16; 0: none)")
       ->capture_default_str();
   sub->add_option("--fine-retry-global", args->fine_retry_global,
                   "Global starts from the network's local descriptors, the retry's last resort (0-16; 0: none)")

@@ -100,6 +100,8 @@ def case_bad_input():
         assert "fine_retry_shift_steps must be in [1, 10], got 0" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-probe-iterations", "0", ok=False)
         assert "fine_retry_probe_iterations must be in [1, 1000], got 0" in p.stderr, p.stderr
+        p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-voted", "17", ok=False)
+        assert "fine_retry_voted_starts must be in [0, 16], got 17" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-global", "17", ok=False)
         assert "fine_retry_global_starts must be in [0, 16], got 17" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", os.path.join(d, "missing.ply"), ok=False)

@@ -91,6 +91,8 @@ TEST_F(BundledSampleTest, FitnessRetryTurnsAStartThatIsOffAboutOneAxis) {
     RegistrationOptions options;
     options.coarse = CoarseMethod::kNone;
     options.initial_guess = turn * truth;
+    options.fine_retry_below_fitness = 0.8;
+    options.fine_retry_voted_starts = 0;  // this test is about the turned starts
     options.fine_retry_turn_deg = 0;
     options.fine_retry_shift_steps = 1;
     const RegistrationResult shifted = registrar.Register(scan, *cad_, options);
@@ -116,6 +118,8 @@ TEST_F(BundledSampleTest, FitnessRetryReachesAStartThatSlidFarAlongThePart) {
   const Registrar registrar(net_);
   RegistrationOptions options;
   options.coarse = CoarseMethod::kNone;
+  options.fine_retry_below_fitness = 0.8;
+  options.fine_retry_voted_starts = 0;  // this test is about the far shifts
   const double step_cad = options.fine.max_correspondence_distance / cad_->normalization.scale;
   int rescued = 0;
   for (int axis = 0; axis < 3; ++axis) {
@@ -155,6 +159,8 @@ TEST_F(BundledSampleTest, GlobalStartsRecoverAScanTurnedBeyondEveryLocalStart) {
     turn.topRightCorner<3, 1>() = centroid - turn.topLeftCorner<3, 3>() * centroid;
     RegistrationOptions options;
     options.initial_guess = turn * truth;
+    options.fine_retry_below_fitness = 0.8;
+    options.fine_retry_voted_starts = 0;  // this test is about the global starts
     options.fine_retry_global_starts = 0;
     const RegistrationResult local = registrar.Register(scan, *cad_, options);
     options.fine_retry_global_starts = RegistrationOptions{}.fine_retry_global_starts;
@@ -170,6 +176,42 @@ TEST_F(BundledSampleTest, GlobalStartsRecoverAScanTurnedBeyondEveryLocalStart) {
     ++rescued;
   }
   EXPECT_GE(rescued, 2) << "the local starts reached the truth from most turns: the test would mean little";
+}
+
+TEST_F(BundledSampleTest, VotedStartsReachAScanSlidBeyondTheFarShifts) {
+  // Start GICP from the truth slid 7 steps along a diagonal of the CAD's
+  // principal frame: past the furthest shift (4 steps) and off every axis the
+  // shifts follow. Without the vote every group runs and none gets there; at the
+  // right rotation the translation vote finds the truth wherever it is.
+  const PointCloud scan = ReadPointCloud(samples_ + "angle_bracket_scan.ply");
+  const Eigen::Matrix4d truth = ReadTransform(samples_ + "angle_bracket_scan.pose.txt");
+  const Points centred = cad_->fine_points.colwise() - cad_->fine_points.rowwise().mean();
+  const Eigen::Matrix3f axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(centred * centred.transpose()).eigenvectors();
+  const Registrar registrar(net_);
+  RegistrationOptions options;
+  options.coarse = CoarseMethod::kNone;
+  const double step_cad = options.fine.max_correspondence_distance / cad_->normalization.scale;
+  int rescued = 0;
+  for (const Eigen::Vector3f& direction : {Eigen::Vector3f(1, 1, 1), Eigen::Vector3f(1, -1, 1), Eigen::Vector3f(-1, 1, 1)}) {
+    Eigen::Matrix4d start = truth;
+    start.topRightCorner<3, 1>() += 7.0 * step_cad * (axes * direction.normalized()).cast<double>();
+    options.initial_guess = start;
+    options.fine_retry_voted_starts = 0;
+    const RegistrationResult shifts = registrar.Register(scan, *cad_, options);
+    options.fine_retry_voted_starts = RegistrationOptions{}.fine_retry_voted_starts;
+    const RegistrationResult voted = registrar.Register(scan, *cad_, options);
+    if (shifts.quality.fitness >= 0.95) continue;  // a shift or turn reached it from here
+    // The first run, the six one-step shifts, the voted starts, the best refined:
+    // the vote right after the shifts gets there, so no turn or far shift runs.
+    EXPECT_GT(voted.fine_attempts, 1 + 6) << direction.transpose() << ": voted starts not probed";
+    EXPECT_LE(voted.fine_attempts, 1 + 6 + options.fine_retry_voted_starts + 1) << direction.transpose();
+    EXPECT_GT(voted.quality.fitness, 0.95) << direction.transpose();
+    EXPECT_LT(RotationErrorDeg(truth.topLeftCorner<3, 3>(), voted.transform.topLeftCorner<3, 3>()), 1.0);
+    EXPECT_LT(TranslationError(truth.topRightCorner<3, 1>(), voted.transform.topRightCorner<3, 1>()), 0.5)
+        << direction.transpose();
+    ++rescued;
+  }
+  EXPECT_GE(rescued, 2) << "the shifts and turns reached the truth from most starts: the test would mean little";
 }
 
 TEST_F(BundledSampleTest, RetryThresholdOutsideZeroOneIsRejected) {
@@ -192,6 +234,11 @@ TEST_F(BundledSampleTest, RetryThresholdOutsideZeroOneIsRejected) {
   EXPECT_THROW(ValidateOptions(o), Error);
   o = RegistrationOptions{};
   o.fine_retry_probe_iterations = 0;
+  EXPECT_THROW(ValidateOptions(o), Error);
+  o = RegistrationOptions{};
+  o.fine_retry_voted_starts = -1;
+  EXPECT_THROW(ValidateOptions(o), Error);
+  o.fine_retry_voted_starts = 17;
   EXPECT_THROW(ValidateOptions(o), Error);
   o = RegistrationOptions{};
   o.fine_retry_global_starts = -1;

@@ -3,11 +3,13 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <limits>
 #include <numbers>
 #include <optional>
 #include <vector>
 
 #include "r3pm/common/rigid.h"
+#include "r3pm/geometry/translation_vote.h"
 
 namespace r3pm {
 namespace {
@@ -66,6 +68,31 @@ std::vector<Eigen::Matrix4f> ProbeStarts(const Eigen::Matrix4f& estimate, const 
   return starts;
 }
 
+// `fit` moved to the translations that the vote at its rotation finds (a scan
+// that slid along the part by more than the shifted starts reach, or not along
+// a principal axis), the `count` that fit best first.
+std::vector<Eigen::Matrix4f> VotedStarts(const Points& source, const CadModel& cad, const Eigen::Matrix4f& fit,
+                                         float step, double tau_cad, int count) {
+  const Points moved = (fit.topLeftCorner<3, 3>() * source).colwise() + fit.topRightCorner<3, 1>();
+  TranslationVoteOptions options;
+  options.cell = 0.5 * step;  // a start within a quarter step of the peak is well inside GICP's basin
+  options.max_peaks = 2 * count;
+  std::vector<std::pair<double, Eigen::Matrix4f>> ranked;
+  for (const TranslationPeak& peak : VoteTranslations(moved, cad.fine_points, options)) {
+    Eigen::Matrix4f start = fit;
+    start.topRightCorner<3, 1>() += peak.translation;
+    ranked.emplace_back(Fitness(source, cad, start, tau_cad), start);
+  }
+  std::vector<size_t> order(ranked.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  // Indices, not the pairs: std::stable_sort's buffer ignores Eigen's alignment.
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ranked[a].first > ranked[b].first; });
+  std::vector<Eigen::Matrix4f> starts;
+  for (size_t i = 0; i < order.size() && starts.size() < static_cast<size_t>(count); ++i)
+    starts.push_back(ranked[order[i]].second);
+  return starts;
+}
+
 }  // namespace
 
 FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate,
@@ -85,7 +112,9 @@ FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const
   probe.max_iterations = retry.probe_iterations;
   std::optional<FineResult> best_probe;
   double best_probe_fitness = best.fitness;
-  const auto run_probes = [&](const std::vector<Eigen::Matrix4f>& starts, size_t from, size_t to) {
+  const auto run_probes = [&](const std::vector<Eigen::Matrix4f>& starts, size_t from = 0,
+                              size_t to = std::numeric_limits<size_t>::max()) {
+    to = std::min(to, starts.size());
     for (size_t i = from; i < to; ++i) {
       FineResult run = RefineAlignment(*prepared, *cad.fine_target, starts[i], probe);
       const double fitness = Fitness(source, cad, run.transform, tau_cad);
@@ -100,13 +129,21 @@ FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const
   const std::vector<Eigen::Matrix4f> starts = ProbeStarts(estimate, cad.fine_points, step, retry.turn_deg, retry.shift_steps);
   // Each group of starts only when no earlier probe fits (ProbeStarts).
   const size_t turned_end = kShiftedStarts + (retry.turn_deg > 0 ? kTurnedStarts : 0);
+  // After each group that leaves the fit poor: the voted translations at the
+  // best rotation so far, when that rotation is new.
+  std::optional<Eigen::Matrix4f> voted_at;
+  const auto vote = [&] {
+    if (fits() || retry.voted_starts <= 0) return;
+    const Eigen::Matrix4f fit = best_probe ? best_probe->transform : best.fine.transform;
+    if (voted_at && voted_at->isApprox(fit)) return;
+    voted_at = fit;
+    run_probes(VotedStarts(source, cad, fit, step, tau_cad, retry.voted_starts));
+  };
   run_probes(starts, 0, kShiftedStarts);
-  if (!fits()) run_probes(starts, kShiftedStarts, turned_end);
-  if (!fits()) run_probes(starts, turned_end, starts.size());
-  if (!fits() && global_starts) {
-    const std::vector<Eigen::Matrix4f> global = global_starts();
-    run_probes(global, 0, global.size());
-  }
+  vote();
+  if (!fits()) run_probes(starts, kShiftedStarts, turned_end), vote();
+  if (!fits()) run_probes(starts, turned_end, starts.size()), vote();
+  if (!fits() && global_starts) run_probes(global_starts()), vote();
   if (best_probe) {
     FineResult run = RefineAlignment(*prepared, *cad.fine_target, best_probe->transform, settings);
     ++best.attempts;

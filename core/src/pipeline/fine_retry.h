@@ -17,18 +17,20 @@ struct FineStageResult {
 
 // RegistrationOptions::fine_retry_*.
 struct RetrySettings {
-  double below_fitness = 0.8;  // <= 0: no retry
+  double below_fitness = 0.95;  // <= 0: no retry
   double turn_deg = 20.0;      // 0: no turned starts
   int shift_steps = 4;         // shifted starts at 1 .. shift_steps steps
   int probe_iterations = 10;   // GICP iterations of each probe
+  int voted_starts = 3;        // best-fitting voted translations probed (0: none)
 };
 
 // Refines `estimate` (normalized source -> normalized CAD) and, when the result's
 // fitness at `tau_cad` (CAD units) is below retry.below_fitness, probes in turn,
 // each group only while no probe has reached it: six starts shifted by one step
 // (settings.max_correspondence_distance) along the CAD's principal axes; six
-// turned by +-turn_deg about them; six for each further step up to shift_steps.
-// Last, when still nothing fits, from `global_starts()` (called only then; may
+// turned by +-turn_deg about them; six for each further step up to shift_steps;
+// the best fit so far moved to the voted translations (translation_vote.h) at
+// its rotation, the voted_starts that fit best. Last, when still nothing fits, from `global_starts()` (called only then; may
 // be empty): poses that do not depend on the estimate.
 // Each probe runs probe_iterations; the best is refined fully, and
 // whichever result fits best is kept (ties: the first). The scan's KD-tree and

@@ -63,6 +63,8 @@ void ValidateOptions(const RegistrationOptions& o) {
           "fine_retry_shift_steps must be in [1, 10], got " + std::to_string(o.fine_retry_shift_steps));
   Require(o.fine_retry_probe_iterations >= 1 && o.fine_retry_probe_iterations <= 1000,
           "fine_retry_probe_iterations must be in [1, 1000], got " + std::to_string(o.fine_retry_probe_iterations));
+  Require(o.fine_retry_voted_starts >= 0 && o.fine_retry_voted_starts <= 16,
+          "fine_retry_voted_starts must be in [0, 16], got " + std::to_string(o.fine_retry_voted_starts));
   Require(o.fine_retry_global_starts >= 0 && o.fine_retry_global_starts <= 16,
           "fine_retry_global_starts must be in [0, 16], got " + std::to_string(o.fine_retry_global_starts));
   if (o.initial_guess) {

@@ -37,7 +37,7 @@ struct RegistrationOptions {
   // principal axis of the CAD model, keeping the best-fitting result. Thin walls
   // need it: a one-sided scan of a plate fits either face, and a coarse estimate
   // about one wall thickness off converges onto the wrong one. 0 disables.
-  double fine_retry_below_fitness = 0.8;
+  double fine_retry_below_fitness = 0.95;
   // The retry also starts from the estimate turned by +-this many degrees about
   // each principal axis: a coarse estimate off about one axis by more than GICP's
   // basin. Measured with r3pm-bench (r3pm+gicp, 0 against 20): P2 at 45 deg on 300
@@ -55,6 +55,11 @@ struct RegistrationOptions {
   // P1-partial 86.9 % at 10 against 90.3 % at 30, at 155 against 271 ms median;
   // P2 at 45 deg 62 % either way, p90 240 against 385 ms. [1, 1000].
   int fine_retry_probe_iterations = 10;
+  // Then, when still nothing fits: the best fit so far moved to the translations
+  // a Hough vote at its rotation finds (geometry/translation_vote.h), the this
+  // many that fit best; for a one-sided scan that slid along the part further
+  // than the shifted starts reach, or not along a principal axis. 0 disables. [0, 16].
+  int fine_retry_voted_starts = 3;
   // Last, when still nothing fits: up to this many global pose hypotheses from
   // the network's pose-invariant local descriptors (context_hypotheses.h), for a
   // coarse estimate further off than any local start reaches. Needs the
