@@ -77,6 +77,24 @@ TEST(VoteTranslations, CoarsensTheCellRatherThanGrowTheGrid) {
   EXPECT_LT((peaks[0].translation - shift).norm(), 0.1) << peaks[0].translation.transpose();
 }
 
+TEST(VoteTranslations, SurvivesAnAstronomicallyFarPoint) {
+  // Finite but absurd (a unit mix-up, a corrupt file): the grid stays bounded,
+  // and the answer is a translation, not a crash.
+  const Points target = Corner(256, 8);
+  Points source = Corner(64, 9);
+  source.col(3) << 1e30f, -1e30f, 1e30f;
+  TranslationVoteOptions options;
+  options.max_cells = 1 << 12;
+  const std::vector<TranslationPeak> peaks = VoteTranslations(source, target, options);
+  ASSERT_FALSE(peaks.empty());
+  EXPECT_TRUE(peaks[0].translation.allFinite());
+  // Differences beyond float's range are refused rather than looped over.
+  source.col(3) << 3e38f, 0, 0;
+  Points far_target = target;
+  far_target.col(0) << -3e38f, 0, 0;
+  EXPECT_THROW(VoteTranslations(source, far_target, options), Error);
+}
+
 TEST(VoteTranslations, RefusesBadInputWithItsReason) {
   const Points good = Corner(64, 7);
   const auto message = [&](const Points& s, const Points& t, const TranslationVoteOptions& o) -> std::string {

@@ -50,12 +50,15 @@ Grid MakeGrid(const Points& source, const Points& target, const TranslationVoteO
   Grid g;
   g.origin = target.rowwise().minCoeff() - source.rowwise().maxCoeff();
   const Eigen::Vector3f extent = target.rowwise().maxCoeff() - source.rowwise().minCoeff() - g.origin;
+  if (!g.origin.allFinite() || !extent.allFinite())
+    throw Error(ErrorCode::kInvalidArgument, "translation vote: the clouds' differences exceed the float range");
   g.cell = static_cast<float>(o.cell);
-  for (;;) {
-    for (int a = 0; a < 3; ++a) g.dims[static_cast<size_t>(a)] = static_cast<Eigen::Index>(extent(a) / g.cell) + 1;
-    if (g.Size() <= o.max_cells) return g;
+  // Counted in double: a far outlier must coarsen the vote, not overflow it.
+  const auto cells = [&](int a) { return std::floor(static_cast<double>(extent(a)) / g.cell) + 1; };
+  while (cells(0) * cells(1) * cells(2) > static_cast<double>(o.max_cells))
     g.cell *= 1.25f;  // a coarser vote rather than an unbounded allocation
-  }
+  for (int a = 0; a < 3; ++a) g.dims[static_cast<size_t>(a)] = static_cast<Eigen::Index>(cells(a));
+  return g;
 }
 
 // The low corner of the 3x3x3 block around cell `c`.
@@ -181,7 +184,7 @@ std::vector<TranslationPeak> VoteTranslations(const Points& source_in, const Poi
         differences[label - 1].push_back(target.col(j) - source.col(i));
   std::vector<TranslationPeak> peaks;
   for (size_t p = 0; p < chosen.size(); ++p)
-    peaks.push_back({RefinePeak(differences[p], BlockOrigin(grid, chosen[p]), grid.cell), static_cast<int>(chosen_votes[p])});
+    peaks.push_back({RefinePeak(differences[p], BlockOrigin(grid, chosen[p]), grid.cell), static_cast<int64_t>(chosen_votes[p])});
   return peaks;
 }
 

@@ -29,9 +29,10 @@ struct RetrySettings {
 // each group only while no probe has reached it: six starts shifted by one step
 // (settings.max_correspondence_distance) along the CAD's principal axes; six
 // turned by +-turn_deg about them; six for each further step up to shift_steps;
-// the best fit so far moved to the voted translations (translation_vote.h) at
-// its rotation, the voted_starts that fit best. Last, when still nothing fits, from `global_starts()` (called only then; may
-// be empty): poses that do not depend on the estimate.
+// last, from `global_starts()` (called only then; may be empty): poses that do
+// not depend on the estimate. After each group, while nothing fits, the best
+// fit so far is moved to the translations voted for at its rotation
+// (translation_vote.h) when that rotation is new: the voted_starts that fit best.
 // Each probe runs probe_iterations; the best is refined fully, and
 // whichever result fits best is kept (ties: the first). The scan's KD-tree and
 // covariances are built once for all of these runs.

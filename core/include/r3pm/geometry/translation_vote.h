@@ -8,6 +8,7 @@
 // local refinement from the estimate cannot climb out of.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "r3pm/common/types.h"
@@ -25,11 +26,12 @@ struct TranslationVoteOptions {
 
 struct TranslationPeak {
   Eigen::Vector3f translation;  // add to the source
-  int votes = 0;                // pairs within the peak's 3x3x3 cells
+  int64_t votes = 0;            // pairs within the peak's 3x3x3 cells
 };
 
-// Peaks of the vote, most votes first, each at the mean of the votes around
-// it; at most max_peaks, pairwise min_separation cells apart. Throws
+// Peaks of the vote, most votes first; at most max_peaks, pairwise
+// min_separation cells apart, each placed to about a quarter cell by a finer
+// vote within its block. Costs max_source x max_target pair visits, twice. Throws
 // kInvalidArgument on an empty cloud, a non-finite coordinate or options out
 // of range (cell > 0, max_peaks >= 1, min_separation >= 3, max_source and
 // max_target >= 1, max_cells >= 27).
