@@ -38,12 +38,12 @@ struct RegistrationOptions {
   // need it: a one-sided scan of a plate fits either face, and a coarse estimate
   // about one wall thickness off converges onto the wrong one. A one-sided scan
   // that slid along the part still lays most of its points on some face, so
-  // a fit of 0.8-0.95 is often wrong: measured with r3pm-bench (r3pm+gicp, P2
-  // at 45 deg on 200 parts of generated:3000000:200, voted starts on) 0.8
-  // against 0.95: 57.0 -> 69.0 %; the retry then runs on more requests (median
-  // 80 -> 214 ms with the vote last, 85 ms with it first as now). Clean and
-  // real scans fit above 0.95 and do not retry (P1 and P3 medians unchanged).
-  // Lower it for a scanner whose noise is a large share of tau. 0 disables.
+  // a fit of 0.8-0.95 is often wrong. Measured with r3pm-bench (r3pm+gicp, P2
+  // at 45 deg, generated:3000000:200, voted starts on) 0.8 against 0.95:
+  // 59.5 -> 72.5 %, median 85 -> 104 ms, as the retry runs on more requests.
+  // Clean and real scans fit above 0.95 and do not retry (P1 and P3 medians
+  // unchanged). Lower it for a scanner whose noise is a large share of tau.
+  // 0 disables.
   double fine_retry_below_fitness = 0.95;
   // The retry also starts from the estimate turned by +-this many degrees about
   // each principal axis: a coarse estimate off about one axis by more than GICP's
@@ -66,9 +66,10 @@ struct RegistrationOptions {
   // moved to the translations a Hough vote at its rotation finds
   // (geometry/translation_vote.h), the this many that fit best; for a one-sided
   // scan that slid along the part by any distance, in any direction. Measured
-  // with r3pm-bench (r3pm+gicp, generated:3000000:200, 0 against 3, threshold
-  // 0.95): P2 at 45 deg 62.5 -> 72.5 %. 2.1 ms a vote (r3pm-micro
-  // translation_vote) plus short GICP runs, on poor fits only. 0 disables. [0, 16].
+  // with r3pm-bench (r3pm+gicp, P2 at 45 deg, generated:3000000:200, threshold
+  // 0.95, 0 against 3): 62.5 -> 72.5 %, median 229 -> 104 ms (a vote that fits
+  // ends the retry early). 2.1 ms a vote (r3pm-micro translation_vote) plus
+  // short GICP runs, on poor fits only. 0 disables. [0, 16].
   int fine_retry_voted_starts = 3;
   // Last, when still nothing fits: up to this many global pose hypotheses from
   // the network's pose-invariant local descriptors (context_hypotheses.h), for a
