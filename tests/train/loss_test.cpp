@@ -6,7 +6,7 @@
 
 #include "loss.h"
 #include "r3pm/net/weights.h"
-#include "r3pm/synth/shape_pool.h"
+#include "tiny_pool.h"
 #include "trainer.h"
 
 namespace r3pm::train {
@@ -47,15 +47,6 @@ TEST(DescriptorLoss, LeavesOutPointsWithNoCounterpart) {
   EXPECT_TRUE(std::isfinite(loss.item<double>()));
   EXPECT_EQ(loss.item<double>(), 0.0);
   EXPECT_EQ(DescriptorHitRate(m.source_desc, m.target_desc, far, m.target, 0.1), 0.0);
-}
-
-ShapePool TinyPool() {
-  ShapePoolSettings s;
-  s.surface_points = 512;
-  s.part_resolution = 24;
-  ShapePool pool(s);
-  pool.AddGeneratedParts(0, 4);
-  return pool;
 }
 
 TEST(DescriptorLoss, EntersTheTotalOnlyWhenWeightedAndInTheContextVariant) {

@@ -6,21 +6,12 @@
 #include <cmath>
 
 #include "r3pm/net/r3pm_net.h"
-#include "r3pm/synth/shape_pool.h"
 #include "support/temp_dir.h"
+#include "tiny_pool.h"
 #include "trainer.h"
 
 namespace r3pm::train {
 namespace {
-
-ShapePool TinyPool() {
-  ShapePoolSettings s;
-  s.surface_points = 512;
-  s.part_resolution = 24;
-  ShapePool pool(s);
-  pool.AddGeneratedParts(0, 4);
-  return pool;
-}
 
 class TrainingLoss : public ::testing::TestWithParam<std::string> {};
 
