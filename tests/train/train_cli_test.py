@@ -43,6 +43,15 @@ with tempfile.TemporaryDirectory() as tmp:
     assert "initialised from" in out, out
     assert info(tmp / "tuned.r3w")["variant"] == "context"
 
+    # The descriptor term: logged, validated by its hit rate, recorded in the file.
+    out = run(TRAIN, "--out", str(tmp / "desc"), "--init", str(tmp / "base.r3w"), "--steps", "2",
+              "--descriptor-loss", "0.5", "--export", str(tmp / "desc.r3w"), *TINY).stdout
+    assert "desc " in out and "descriptor hits" in out, out
+    meta = info(tmp / "desc.r3w")["metadata"]
+    assert meta["loss"]["descriptor"] == 0.5, meta
+    err = run(TRAIN, "--out", str(tmp / "desc"), "--descriptor-loss", "-1", "--steps", "1", *TINY, expect=105).stderr
+    assert "--descriptor-loss" in err, err
+
     # Resuming does too, and asking for another network is refused by name.
     run(TRAIN, "--out", str(tmp / "tuned"), "--resume", "--steps", "3", *TINY)
     err = run(TRAIN, "--out", str(tmp / "other"), "--init", str(tmp / "base.r3w"), "--variant", "paper",
