@@ -18,10 +18,10 @@ struct FineStageResult {
 // RegistrationOptions::fine_retry_*.
 struct RetrySettings {
   double below_fitness = 0.95;  // <= 0: no retry
-  double turn_deg = 20.0;      // 0: no turned starts
-  int shift_steps = 4;         // shifted starts at 1 .. shift_steps steps
-  int probe_iterations = 10;   // GICP iterations of each probe
-  int voted_starts = 3;        // best-fitting voted translations probed (0: none)
+  double turn_deg = 20.0;       // 0: no turned starts
+  int shift_steps = 4;          // shifted starts at 1 .. shift_steps steps
+  int probe_iterations = 10;    // GICP iterations of each probe
+  int voted_starts = 3;         // best-fitting voted translations probed per vote (0: none)
 };
 
 // Refines `estimate` (normalized source -> normalized CAD) and, when the result's
