@@ -50,9 +50,12 @@ torch::Tensor R3pmNetTorch::LocalFeatures(const torch::Tensor& points) const {
   return std::get<0>(h.max(2));  // over the neighbours
 }
 
+torch::Tensor R3pmNetTorch::WithLocal(const torch::Tensor& phi, const torch::Tensor& local) {
+  return local.defined() ? torch::cat({phi, local}, 2) : phi;
+}
+
 torch::Tensor R3pmNetTorch::Features(const torch::Tensor& points) const {
-  if (!architecture_.has_local_context()) return PhiFeatures(points);
-  return torch::cat({PhiFeatures(points), LocalFeatures(points)}, 2);
+  return WithLocal(PhiFeatures(points), LocalFeatures(points));
 }
 
 torch::Tensor R3pmNetTorch::PhiFeatures(const torch::Tensor& points) const {
@@ -132,18 +135,15 @@ ForwardOutput R3pmNetTorch::Forward(const torch::Tensor& source, const torch::Te
                                     int iterations) const {
   ForwardOutput out;
   out.target_local = LocalFeatures(target);
-  out.target_features = out.target_local.defined() ? torch::cat({PhiFeatures(target), out.target_local}, 2)
-                                                   : PhiFeatures(target);
+  out.target_features = WithLocal(PhiFeatures(target), out.target_local);
   const torch::Tensor target_sq = out.target_features.pow(2).sum(2);  // B x M
   // Local context does not depend on the pose: once, from the source as given.
   out.source_local = LocalFeatures(source);
-  const torch::Tensor& source_local = out.source_local;
   torch::Tensor moved = source;
   for (int it = 0; it < iterations; ++it) {
     IterationOutput step;
     std::tie(step.beta, step.alpha) = MatchParameters(moved, target);
-    out.source_features = source_local.defined() ? torch::cat({PhiFeatures(moved), source_local}, 2)
-                                                 : PhiFeatures(moved);
+    out.source_features = WithLocal(PhiFeatures(moved), out.source_local);
     // Eq. soft_matching: log m_jk = -beta (||F_xj - F_yk||^2 - alpha).
     torch::Tensor dist = out.source_features.pow(2).sum(2, true) + target_sq.unsqueeze(1) -
                          2.0 * torch::matmul(out.source_features, out.target_features.transpose(1, 2));

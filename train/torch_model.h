@@ -57,6 +57,8 @@ class R3pmNetTorch : public torch::nn::Module {
  private:
   torch::Tensor LinearLayer(const torch::Tensor& x, const std::string& prefix) const;
   torch::Tensor PhiFeatures(const torch::Tensor& points) const;
+  // phi's part followed by the local context when the variant has one.
+  static torch::Tensor WithLocal(const torch::Tensor& phi, const torch::Tensor& local);
   Architecture architecture_;
   std::map<std::string, torch::Tensor> params_;
 };

@@ -5,7 +5,6 @@
 
 #include <gtest/gtest.h>
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <limits>
 #include <numbers>
@@ -30,11 +29,6 @@ class BundledSampleTest : public ::testing::Test {
     const std::string samples = std::string(R3PM_SOURCE_DIR) + "/models/samples/";
     scan_ = ReadPointCloud(samples + "angle_bracket_scan.ply");
     truth_ = ReadTransform(samples + "angle_bracket_scan.pose.txt");
-  }
-  // The principal axes of the CAD's fine sample, the directions the retry shifts along.
-  static Eigen::Matrix3f CadPrincipalAxes() {
-    const Points centred = cad_->fine_points.colwise() - cad_->fine_points.rowwise().mean();
-    return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(centred * centred.transpose()).eigenvectors();
   }
   static std::shared_ptr<const R3pmNet> net_;
   static std::shared_ptr<const CadModel> cad_;
@@ -116,7 +110,7 @@ TEST_F(BundledSampleTest, FitnessRetryTurnsAStartThatIsOffAboutOneAxis) {
 TEST_F(BundledSampleTest, FitnessRetryReachesAStartThatSlidFarAlongThePart) {
   // Start GICP from the truth slid 2.6 steps along each CAD principal axis in
   // turn: one-step shifts and turns stay out of reach, the far shifts get there.
-  const Eigen::Matrix3f axes = CadPrincipalAxes();
+  const Eigen::Matrix3f& axes = cad_->principal_axes;
   const Registrar registrar(net_);
   RegistrationOptions options;
   options.coarse = CoarseMethod::kNone;
@@ -183,7 +177,7 @@ TEST_F(BundledSampleTest, VotedStartsReachAScanSlidBeyondTheFarShifts) {
   // principal frame: past the furthest shift (4 steps) and off every axis the
   // shifts follow. Without the vote every group runs and none gets there; at the
   // right rotation the translation vote finds the truth wherever it is.
-  const Eigen::Matrix3f axes = CadPrincipalAxes();
+  const Eigen::Matrix3f& axes = cad_->principal_axes;
   const Registrar registrar(net_);
   RegistrationOptions options;
   options.coarse = CoarseMethod::kNone;

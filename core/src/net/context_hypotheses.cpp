@@ -164,7 +164,9 @@ std::vector<PoseHypothesis> ContextHypotheses(const Points& source, const Eigen:
   std::vector<PoseHypothesis> distinct;
   const auto near_kept = [&](const Eigen::Matrix4f& t) {
     return std::any_of(distinct.begin(), distinct.end(), [&](const PoseHypothesis& d) {
-      return RotationErrorDeg(d.transform.topLeftCorner<3, 3>().cast<double>(), t.topLeftCorner<3, 3>().cast<double>()) < options.distinct_rotation_deg &&
+      const double turn =
+          RotationErrorDeg(d.transform.topLeftCorner<3, 3>().cast<double>(), t.topLeftCorner<3, 3>().cast<double>());
+      return turn < options.distinct_rotation_deg &&
              (d.transform.topRightCorner<3, 1>() - t.topRightCorner<3, 1>()).norm() < options.inlier_distance;
     });
   };

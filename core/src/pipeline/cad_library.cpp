@@ -1,5 +1,6 @@
 #include "r3pm/pipeline/cad_library.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -74,6 +75,9 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   model->fine_points = Normalized(model->normalization, fine.points);
   // Built whatever the default method is: each request may ask for GICP or ICP.
   model->fine_target = FineTarget::Build(model->fine_points, settings.fine);
+  model->fine_centroid = model->fine_points.rowwise().mean();
+  const Points centred = model->fine_points.colwise() - model->fine_centroid;
+  model->principal_axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(centred * centred.transpose()).eigenvectors();
   try {
     // A tessellated mesh of a six-fold flange is not exactly six-fold; 0.2 % of
     // the part's radius is below what a scan resolves (the bundled flange needs

@@ -1,6 +1,5 @@
 #include "fine_retry.h"
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <limits>
@@ -37,13 +36,12 @@ constexpr size_t kTurnedStarts = 6;   // +-turn about each of the 3 principal ax
 // 3. shifted by +-2 ... +-shift_steps steps (a one-sided or cropped scan whose
 //    centroid, and so the coarse estimate, slid further than one step along
 //    the part).
-// Principal axes, whatever the part's orientation in its file.
-std::vector<Eigen::Matrix4f> ProbeStarts(const Eigen::Matrix4f& estimate, const Points& cad_points, float step,
+// Principal axes, whatever the part's orientation in its file (computed once
+// per model by the CAD library).
+std::vector<Eigen::Matrix4f> ProbeStarts(const Eigen::Matrix4f& estimate, const CadModel& cad, float step,
                                          double turn_deg, int shift_steps) {
-  const Eigen::Vector3f centroid = cad_points.rowwise().mean();
-  const Points centred = cad_points.colwise() - centroid;
-  const Eigen::Matrix3f covariance = centred * centred.transpose();
-  const Eigen::Matrix3f axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(covariance).eigenvectors();
+  const Eigen::Vector3f& centroid = cad.fine_centroid;
+  const Eigen::Matrix3f& axes = cad.principal_axes;
   std::vector<Eigen::Matrix4f> starts;
   const auto add_shifts = [&](int steps) {
     for (int axis = 0; axis < 3; ++axis)
@@ -126,7 +124,7 @@ FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const
     }
   };
   const auto fits = [&] { return best_probe_fitness >= retry.below_fitness; };
-  const std::vector<Eigen::Matrix4f> starts = ProbeStarts(estimate, cad.fine_points, step, retry.turn_deg, retry.shift_steps);
+  const std::vector<Eigen::Matrix4f> starts = ProbeStarts(estimate, cad, step, retry.turn_deg, retry.shift_steps);
   // Each group of starts only when no earlier probe fits (ProbeStarts).
   const size_t turned_end = kShiftedStarts + (retry.turn_deg > 0 ? kTurnedStarts : 0);
   // After each group that leaves the fit poor: the voted translations at the

@@ -51,6 +51,10 @@ struct CadModel {
   Eigen::MatrixXf network_features;  // D x M, phi(network_points); empty without a network
   Points fine_points;              // normalized
   std::shared_ptr<const FineTarget> fine_target;
+  // Centroid and principal axes (columns, ascending moments) of fine_points: the
+  // directions the fine stage's retry shifts and turns its starts along.
+  Eigen::Vector3f fine_centroid = Eigen::Vector3f::Zero();
+  Eigen::Matrix3f principal_axes = Eigen::Matrix3f::Identity();
   // The rotations that map the part onto itself, in CAD units (FindSelfSymmetries
   // on the fine sample): a registration is determined only up to them. Empty
   // transforms when the sample is too small (< 64 points) or degenerate to tell.
