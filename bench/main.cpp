@@ -157,6 +157,11 @@ int main(int argc, char** argv) {
                  "r3pm+gicp: global starts from the network's local descriptors, last in the retry (0: none)")
       ->check(CLI::Range(0, 16))
       ->capture_default_str();
+  int fine_orientation_starts = RegistrationOptions{}.fine_retry_orientation_starts;
+  app.add_option("--fine-retry-orientations", fine_orientation_starts,
+                 "r3pm+gicp: starts laying the scan's plane faces onto the CAD's, last in the retry (0: none)")
+      ->check(CLI::Range(0, 16))
+      ->capture_default_str();
   bool generated_pose_only = false;
   app.add_flag("--generated-pose-only", generated_pose_only,
                "p1/p1-partial/p2: do not look for the parts' self-symmetries; success is then against the generated "
@@ -190,6 +195,7 @@ int main(int argc, char** argv) {
     settings.r3pm.fine_retry_probe_iterations = fine_probe_iterations;
     settings.r3pm.fine_retry_voted_starts = fine_voted_starts;
     settings.r3pm.fine_retry_global_starts = fine_global_starts;
+    settings.r3pm.fine_retry_orientation_starts = fine_orientation_starts;
     ValidateOptions(settings.r3pm);
 
     std::vector<uint64_t> seed_list;

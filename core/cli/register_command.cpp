@@ -32,6 +32,7 @@ struct RegisterArgs {
   int fine_retry_probe_iterations = RegistrationOptions{}.fine_retry_probe_iterations;
   int fine_retry_voted = RegistrationOptions{}.fine_retry_voted_starts;
   int fine_retry_global = RegistrationOptions{}.fine_retry_global_starts;
+  int fine_retry_orientations = RegistrationOptions{}.fine_retry_orientation_starts;
   uint64_t seed = 0;
   bool json = false;
 };
@@ -113,6 +114,7 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
   options.fine_retry_probe_iterations = args.fine_retry_probe_iterations;
   options.fine_retry_voted_starts = args.fine_retry_voted;
   options.fine_retry_global_starts = args.fine_retry_global;
+  options.fine_retry_orientation_starts = args.fine_retry_orientations;
   options.threads = args.threads;
   if (args.tolerance > 0) options.tolerance = args.tolerance;
   else if (args.tolerance < 0) throw Error(ErrorCode::kInvalidArgument, "--tolerance must be positive");
@@ -185,7 +187,10 @@ Command AddRegisterCommand(CLI::App& app) {
                   "Starts at the translations voted for at the best fit's rotation (0-16; 0: none)")
       ->capture_default_str();
   sub->add_option("--fine-retry-global", args->fine_retry_global,
-                  "Global starts from the network's local descriptors, the retry's last resort (0-16; 0: none)")
+                  "Global starts from the network's local descriptors, after every local start (0-16; 0: none)")
+      ->capture_default_str();
+  sub->add_option("--fine-retry-orientations", args->fine_retry_orientations,
+                  "Starts that lay the scan's plane faces onto the CAD's, the retry's last resort (0-16; 0: none)")
       ->capture_default_str();
   sub->add_option("--seed", args->seed, "Subsampling seed")->capture_default_str();
   sub->add_option("--threads", args->threads, "Threads for this registration")->capture_default_str();

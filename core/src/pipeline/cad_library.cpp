@@ -60,6 +60,10 @@ Points Normalized(const Similarity& normalization, const Points& points) {
   return normalization.Apply(points);
 }
 
+// A part's faces in up to 8 orientations, each on at least 1 % of its surface
+// (a bracket's three, a housing's bosses and ribs).
+constexpr FaceDirectionOptions kCadFaceDirections{.max_directions = 8, .min_share = 0.01};
+
 std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const PointCloud& evaluation,
                                       const PointCloud& network, const PointCloud& fine,
                                       const R3pmNet* net, const CadLibrarySettings& settings) {
@@ -78,6 +82,7 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   model->fine_centroid = model->fine_points.rowwise().mean();
   const Points centred = model->fine_points.colwise() - model->fine_centroid;
   model->principal_axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(centred * centred.transpose()).eigenvectors();
+  model->face_directions = DominantFaceDirections(model->fine_points, kCadFaceDirections);
   try {
     // A tessellated mesh of a six-fold flange is not exactly six-fold; 0.2 % of
     // the part's radius is below what a scan resolves (the bundled flange needs

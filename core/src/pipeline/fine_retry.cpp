@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "r3pm/common/rigid.h"
+#include "r3pm/geometry/face_orientations.h"
 #include "r3pm/geometry/translation_vote.h"
 
 namespace r3pm {
@@ -21,6 +22,18 @@ double Fitness(const Points& source, const CadModel& cad, const Eigen::Matrix4f&
   Eigen::Index inliers = 0;
   for (const Neighbor& n : cad.evaluation_tree.NearestAll(aligned)) inliers += n.squared_distance < tau2;
   return source.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(source.cols()) : 0.0;
+}
+
+// The `count` starts of highest fitness, ties in the given order.
+std::vector<Eigen::Matrix4f> BestFitting(const std::vector<std::pair<double, Eigen::Matrix4f>>& ranked, int count) {
+  std::vector<size_t> order(ranked.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  // Indices, not the pairs: std::stable_sort's buffer ignores Eigen's alignment.
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ranked[a].first > ranked[b].first; });
+  std::vector<Eigen::Matrix4f> starts;
+  for (size_t i = 0; i < order.size() && starts.size() < static_cast<size_t>(count); ++i)
+    starts.push_back(ranked[order[i]].second);
+  return starts;
 }
 
 constexpr size_t kShiftedStarts = 6;  // +-step along each of the 3 principal axes
@@ -81,14 +94,30 @@ std::vector<Eigen::Matrix4f> VotedStarts(const Points& source, const CadModel& c
     start.topRightCorner<3, 1>() += peak.translation;
     ranked.emplace_back(Fitness(source, cad, start, tau_cad), start);
   }
-  std::vector<size_t> order(ranked.size());
-  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-  // Indices, not the pairs: std::stable_sort's buffer ignores Eigen's alignment.
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ranked[a].first > ranked[b].first; });
-  std::vector<Eigen::Matrix4f> starts;
-  for (size_t i = 0; i < order.size() && starts.size() < static_cast<size_t>(count); ++i)
-    starts.push_back(ranked[order[i]].second);
-  return starts;
+  return BestFitting(ranked, count);
+}
+
+// A scan's faces: up to 3 orientations, each on at least 3 % of its points
+// (fewer and smaller than a whole part's, which the scan sees only in part).
+constexpr FaceDirectionOptions kScanFaceDirections{.max_directions = 3, .min_share = 0.03};
+
+// Starts that do not depend on the estimate: each rotation that lays the
+// scan's faces onto the CAD's, at the translation its vote finds best, the
+// `count` that fit best first.
+std::vector<Eigen::Matrix4f> OrientationStarts(const Points& source, const CadModel& cad, float step, double tau_cad,
+                                               int count) {
+  const std::vector<Eigen::Matrix3f> rotations =
+      FaceOrientationHypotheses(DominantFaceDirections(source, kScanFaceDirections), cad.face_directions);
+  const Eigen::Vector3f centroid = source.rowwise().mean();
+  std::vector<std::pair<double, Eigen::Matrix4f>> ranked;
+  for (const Eigen::Matrix3f& rotation : rotations) {
+    Eigen::Matrix4f start = Eigen::Matrix4f::Identity();
+    start.topLeftCorner<3, 3>() = rotation;
+    start.topRightCorner<3, 1>() = cad.fine_centroid - rotation * centroid;
+    for (const Eigen::Matrix4f& voted : VotedStarts(source, cad, start, step, tau_cad, 1))
+      ranked.emplace_back(Fitness(source, cad, voted, tau_cad), voted);
+  }
+  return BestFitting(ranked, count);
 }
 
 }  // namespace
@@ -142,6 +171,8 @@ FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const
   if (!fits()) run_probes(starts, kShiftedStarts, turned_end), vote();
   if (!fits()) run_probes(starts, turned_end, starts.size()), vote();
   if (!fits() && global_starts) run_probes(global_starts()), vote();
+  if (!fits() && retry.orientation_starts > 0)
+    run_probes(OrientationStarts(source, cad, step, tau_cad, retry.orientation_starts)), vote();
   if (best_probe) {
     FineResult run = RefineAlignment(*prepared, *cad.fine_target, best_probe->transform, settings);
     ++best.attempts;

@@ -22,6 +22,7 @@ struct RetrySettings {
   int shift_steps = 4;          // shifted starts at 1 .. shift_steps steps
   int probe_iterations = 10;    // GICP iterations of each probe
   int voted_starts = 3;         // best-fitting voted translations probed per vote (0: none)
+  int orientation_starts = 3;   // best-fitting face-orientation starts probed (0: none)
 };
 
 // Refines `estimate` (normalized source -> normalized CAD) and, when the result's
@@ -29,8 +30,10 @@ struct RetrySettings {
 // each group only while no probe has reached it: six starts shifted by one step
 // (settings.max_correspondence_distance) along the CAD's principal axes; six
 // turned by +-turn_deg about them; six for each further step up to shift_steps;
-// last, from `global_starts()` (called only then; may be empty): poses that do
-// not depend on the estimate. After each group, while nothing fits, the best
+// then from `global_starts()` (called only then; may be empty): poses that do
+// not depend on the estimate; last, the orientation_starts that fit best of the
+// rotations laying the scan's plane faces onto the CAD's (face_orientations.h),
+// each at its voted translation. After each group, while nothing fits, the best
 // fit so far is moved to the translations voted for at its rotation
 // (translation_vote.h) when that rotation is new: the voted_starts that fit best.
 // Each probe runs probe_iterations; the best is refined fully, and

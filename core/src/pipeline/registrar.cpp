@@ -123,7 +123,7 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
   if (options.fine.method != FineMethod::kNone) {
     const RetrySettings retry{options.fine_retry_below_fitness, options.fine_retry_turn_deg,
                               options.fine_retry_shift_steps, options.fine_retry_probe_iterations,
-                              options.fine_retry_voted_starts};
+                              options.fine_retry_voted_starts, options.fine_retry_orientation_starts};
     // Global starts from the network's local descriptors: computed only if the
     // retry gets that far, from the clouds the network saw.
     const Eigen::Index context_dim = result.coarse.source_context.rows();

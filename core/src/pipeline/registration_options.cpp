@@ -67,6 +67,8 @@ void ValidateOptions(const RegistrationOptions& o) {
           "fine_retry_voted_starts must be in [0, 16], got " + std::to_string(o.fine_retry_voted_starts));
   Require(o.fine_retry_global_starts >= 0 && o.fine_retry_global_starts <= 16,
           "fine_retry_global_starts must be in [0, 16], got " + std::to_string(o.fine_retry_global_starts));
+  Require(o.fine_retry_orientation_starts >= 0 && o.fine_retry_orientation_starts <= 16,
+          "fine_retry_orientation_starts must be in [0, 16], got " + std::to_string(o.fine_retry_orientation_starts));
   if (o.initial_guess) {
     const Eigen::Matrix4d& g = *o.initial_guess;
     Require(g.allFinite(), "initial_guess has non-finite entries");

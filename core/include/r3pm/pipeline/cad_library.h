@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "r3pm/common/types.h"
+#include "r3pm/geometry/face_orientations.h"
 #include "r3pm/geometry/kdtree.h"
 #include "r3pm/geometry/self_symmetry.h"
 #include "r3pm/pipeline/units.h"
@@ -55,6 +56,9 @@ struct CadModel {
   // directions the fine stage's retry shifts and turns its starts along.
   Eigen::Vector3f fine_centroid = Eigen::Vector3f::Zero();
   Eigen::Matrix3f principal_axes = Eigen::Matrix3f::Identity();
+  // Normals of fine_points' plane faces, largest share first (face_orientations.h):
+  // the retry's orientation starts pair the scan's faces with these.
+  std::vector<FaceDirection> face_directions;
   // The rotations that map the part onto itself, in CAD units (FindSelfSymmetries
   // on the fine sample): a registration is determined only up to them. Empty
   // transforms when the sample is too small (< 64 points) or degenerate to tell.

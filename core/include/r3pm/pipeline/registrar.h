@@ -71,13 +71,19 @@ struct RegistrationOptions {
   // ends the retry early). 2.1 ms a vote (r3pm-micro translation_vote) plus
   // short GICP runs, on poor fits only. 0 disables. [0, 16].
   int fine_retry_voted_starts = 3;
-  // Last, when still nothing fits: up to this many global pose hypotheses from
+  // Then, when still nothing fits: up to this many global pose hypotheses from
   // the network's pose-invariant local descriptors (context_hypotheses.h), for a
   // coarse estimate further off than any local start reaches. Needs the
   // context variant and coarse = r3pm. Measured with r3pm-bench (r3pm+gicp, 0
   // against 4): P1-partial 86.9 -> 96.0 %, P2 at 180 deg 31 -> 41 %, at 45 deg
   // 62 -> 63 %; 2.4 ms plus four short GICP runs, on poor fits only. 0 disables. [0, 16].
   int fine_retry_global_starts = 4;
+  // Last, when still nothing fits: the rotations that lay the scan's plane
+  // faces onto the CAD model's (geometry/face_orientations.h), each moved to
+  // its voted translation, the this many that fit best; for a coarse estimate
+  // turned far off on a part whose faces the scan sees. Needs no network.
+  // 0 disables. [0, 16].
+  int fine_retry_orientation_starts = 3;
   std::optional<double> tolerance;     // tau in scan units; default 1 % of the CAD bbox diagonal
   uint64_t seed = 0;                   // subsampling seed: same seed + input -> same result
   // Factor converting scan coordinates into CAD units (1 = same unit).
