@@ -18,9 +18,12 @@ namespace {
 double Fitness(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate, double tau_cad) {
   const Eigen::Matrix4d to_cad = SimilarityMatrix(cad.normalization.Inverse());
   const Points aligned = TransformPoints(to_cad * estimate.cast<double>(), source);
-  const float tau2 = static_cast<float>(tau_cad * tau_cad);
+  // A search bounded by tau: most points of a wrong pose are far from the
+  // surface, and an unbounded nearest search would visit much of the tree for each.
+  const auto tau = static_cast<float>(tau_cad);
   Eigen::Index inliers = 0;
-  for (const Neighbor& n : cad.evaluation_tree.NearestAll(aligned)) inliers += n.squared_distance < tau2;
+  for (Eigen::Index i = 0; i < aligned.cols(); ++i)
+    inliers += !cad.evaluation_tree.KNearestWithin(aligned.col(i), 1, tau).empty();
   return source.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(source.cols()) : 0.0;
 }
 
@@ -79,43 +82,51 @@ std::vector<Eigen::Matrix4f> ProbeStarts(const Eigen::Matrix4f& estimate, const 
   return starts;
 }
 
-// `fit` moved to the translations that the vote at its rotation finds (a scan
-// that slid along the part by more than the shifted starts reach, or not along
-// a principal axis), the `count` that fit best first.
-std::vector<Eigen::Matrix4f> VotedStarts(const Points& source, const CadModel& cad, const Eigen::Matrix4f& fit,
-                                         float step, double tau_cad, int count) {
+using RankedStarts = std::vector<std::pair<double, Eigen::Matrix4f>>;
+
+// `fit` moved to each of the `peaks` translations that the vote at its
+// rotation finds, with its fitness.
+RankedStarts VotedTranslations(const Points& source, const CadModel& cad, const Eigen::Matrix4f& fit, float step,
+                               double tau_cad, int peaks) {
   const Points moved = (fit.topLeftCorner<3, 3>() * source).colwise() + fit.topRightCorner<3, 1>();
   TranslationVoteOptions options;
   options.cell = 0.5 * step;  // a start within a quarter step of the peak is well inside GICP's basin
-  options.max_peaks = 2 * count;
-  std::vector<std::pair<double, Eigen::Matrix4f>> ranked;
+  options.max_peaks = peaks;
+  RankedStarts ranked;
   for (const TranslationPeak& peak : VoteTranslations(moved, cad.fine_points, options)) {
     Eigen::Matrix4f start = fit;
     start.topRightCorner<3, 1>() += peak.translation;
     ranked.emplace_back(Fitness(source, cad, start, tau_cad), start);
   }
-  return BestFitting(ranked, count);
+  return ranked;
+}
+
+// `fit` moved to the translations that the vote at its rotation finds (a scan
+// that slid along the part by more than the shifted starts reach, or not along
+// a principal axis), the `count` that fit best first.
+std::vector<Eigen::Matrix4f> VotedStarts(const Points& source, const CadModel& cad, const Eigen::Matrix4f& fit,
+                                         float step, double tau_cad, int count) {
+  return BestFitting(VotedTranslations(source, cad, fit, step, tau_cad, 2 * count), count);
 }
 
 // A scan's faces: up to 3 orientations, each on at least 3 % of its points
 // (fewer and smaller than a whole part's, which the scan sees only in part).
 constexpr FaceDirectionOptions kScanFaceDirections{.max_directions = 3, .min_share = 0.03};
 
-// Starts that do not depend on the estimate: each rotation that lays the
-// scan's faces onto the CAD's, at the translation its vote finds best, the
-// `count` that fit best first.
+// Starts that do not depend on the estimate: the rotations that lay the scan's
+// faces onto the CAD's (at most FaceOrientationOptions::max_hypotheses, about
+// 3 ms each), each at its best voted translation, the `count` that fit best.
 std::vector<Eigen::Matrix4f> OrientationStarts(const Points& source, const CadModel& cad, float step, double tau_cad,
                                                int count) {
   const std::vector<Eigen::Matrix3f> rotations =
       FaceOrientationHypotheses(DominantFaceDirections(source, kScanFaceDirections), cad.face_directions);
   const Eigen::Vector3f centroid = source.rowwise().mean();
-  std::vector<std::pair<double, Eigen::Matrix4f>> ranked;
+  RankedStarts ranked;
   for (const Eigen::Matrix3f& rotation : rotations) {
     Eigen::Matrix4f start = Eigen::Matrix4f::Identity();
     start.topLeftCorner<3, 3>() = rotation;
     start.topRightCorner<3, 1>() = cad.fine_centroid - rotation * centroid;
-    for (const Eigen::Matrix4f& voted : VotedStarts(source, cad, start, step, tau_cad, 1))
-      ranked.emplace_back(Fitness(source, cad, voted, tau_cad), voted);
+    for (const auto& voted : VotedTranslations(source, cad, start, step, tau_cad, 1)) ranked.push_back(voted);
   }
   return BestFitting(ranked, count);
 }
