@@ -104,6 +104,8 @@ def case_bad_input():
         assert "fine_retry_voted_starts must be in [0, 16], got 17" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-global", "17", ok=False)
         assert "fine_retry_global_starts must be in [0, 16], got 17" in p.stderr, p.stderr
+        p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-orientations", "17", ok=False)
+        assert "fine_retry_orientation_starts must be in [0, 16], got 17" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", os.path.join(d, "missing.ply"), ok=False)
         assert "missing.ply" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", SCAN, "--model", os.path.join(d, "none.r3w"), ok=False)

@@ -92,6 +92,7 @@ TEST_F(BundledSampleTest, FitnessRetryTurnsAStartThatIsOffAboutOneAxis) {
     options.initial_guess = turn * truth_;
     options.fine_retry_below_fitness = 0.8;
     options.fine_retry_voted_starts = 0;  // this test is about the turned starts
+    options.fine_retry_orientation_starts = 0;
     options.fine_retry_turn_deg = 0;
     options.fine_retry_shift_steps = 1;
     const RegistrationResult shifted = registrar.Register(scan_, *cad_, options);
@@ -116,6 +117,7 @@ TEST_F(BundledSampleTest, FitnessRetryReachesAStartThatSlidFarAlongThePart) {
   options.coarse = CoarseMethod::kNone;
   options.fine_retry_below_fitness = 0.8;
   options.fine_retry_voted_starts = 0;  // this test is about the far shifts
+  options.fine_retry_orientation_starts = 0;
   const double step_cad = options.fine.max_correspondence_distance / cad_->normalization.scale;
   int rescued = 0;
   for (int axis = 0; axis < 3; ++axis) {
@@ -155,6 +157,7 @@ TEST_F(BundledSampleTest, GlobalStartsRecoverAScanTurnedBeyondEveryLocalStart) {
     options.initial_guess = turn * truth_;
     options.fine_retry_below_fitness = 0.8;
     options.fine_retry_voted_starts = 0;  // this test is about the global starts
+    options.fine_retry_orientation_starts = 0;
     options.fine_retry_global_starts = 0;
     const RegistrationResult local = registrar.Register(scan_, *cad_, options);
     options.fine_retry_global_starts = RegistrationOptions{}.fine_retry_global_starts;
@@ -181,6 +184,7 @@ TEST_F(BundledSampleTest, VotedStartsReachAScanSlidBeyondTheFarShifts) {
   const Registrar registrar(net_);
   RegistrationOptions options;
   options.coarse = CoarseMethod::kNone;
+  options.fine_retry_orientation_starts = 0;  // this test is about the voted starts
   const double step_cad = options.fine.max_correspondence_distance / cad_->normalization.scale;
   int rescued = 0;
   for (const Eigen::Vector3f& direction : {Eigen::Vector3f(1, 1, 1), Eigen::Vector3f(1, -1, 1), Eigen::Vector3f(-1, 1, 1)}) {
@@ -203,6 +207,56 @@ TEST_F(BundledSampleTest, VotedStartsReachAScanSlidBeyondTheFarShifts) {
     ++rescued;
   }
   EXPECT_GE(rescued, 2) << "the shifts and turns reached the truth from most starts: the test would mean little";
+}
+
+TEST_F(BundledSampleTest, OrientationStartsRecoverAScanTurnedFarWithoutTheNetwork) {
+  // The scan handed over turned by 150 deg about each CAD axis in turn, and no
+  // network: every local start and vote stays far off. The bracket's plates
+  // lie in three orientations and the scan sees two of them, so a pairing of
+  // its face normals with the CAD's is the truth, wherever the start was.
+  const Eigen::Vector3d centroid = cad_->evaluation_points.rowwise().mean().cast<double>();
+  const Registrar registrar(net_);
+  int rescued = 0;
+  for (int axis = 0; axis < 3; ++axis) {
+    Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
+    turn.topLeftCorner<3, 3>() =
+        Eigen::AngleAxisd(150.0 * std::numbers::pi / 180.0, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+    turn.topRightCorner<3, 1>() = centroid - turn.topLeftCorner<3, 3>() * centroid;
+    RegistrationOptions options;
+    options.coarse = CoarseMethod::kNone;
+    options.initial_guess = turn * truth_;
+    options.fine_retry_orientation_starts = 0;
+    const RegistrationResult local = registrar.Register(scan_, *cad_, options);
+    options.fine_retry_orientation_starts = RegistrationOptions{}.fine_retry_orientation_starts;
+    const RegistrationResult faces = registrar.Register(scan_, *cad_, options);
+    if (local.quality.fitness >= 0.95) continue;  // a local start reached it from this side
+    // Every earlier group ran; then the orientation starts, a vote at the best
+    // of them, and the best probe refined.
+    EXPECT_GT(faces.fine_attempts, local.fine_attempts) << axis << ": orientation starts not probed";
+    EXPECT_LE(faces.fine_attempts, local.fine_attempts + options.fine_retry_orientation_starts +
+                                       options.fine_retry_voted_starts)
+        << axis;
+    EXPECT_GT(faces.quality.fitness, 0.95) << axis;
+    EXPECT_LT(RotationErrorDeg(truth_.topLeftCorner<3, 3>(), faces.transform.topLeftCorner<3, 3>()), 1.0) << axis;
+    EXPECT_LT(TranslationError(truth_.topRightCorner<3, 1>(), faces.transform.topRightCorner<3, 1>()), 0.5) << axis;
+    ++rescued;
+  }
+  EXPECT_GE(rescued, 2) << "the local starts reached the truth from most turns: the test would mean little";
+}
+
+TEST_F(BundledSampleTest, TheCadModelKnowsTheBracketsThreeFaceOrientations) {
+  // The foot, the upright and the plates' long edges: three perpendicular
+  // directions from the mesh's own facet normals, the two plates first.
+  const std::vector<FaceDirection>& faces = cad_->face_directions;
+  ASSERT_GE(faces.size(), 3u);
+  for (size_t i = 0; i < 3; ++i)
+    for (size_t j = 0; j < i; ++j)
+      EXPECT_LT(std::abs(faces[i].direction.dot(faces[j].direction)), std::sin(3.0 * std::numbers::pi / 180.0));
+  double share = 0;
+  for (const FaceDirection& f : faces) share += f.share;
+  EXPECT_LE(share, 1.0 + 1e-9);
+  EXPECT_GT(faces[0].share + faces[1].share, 0.6);
+  EXPECT_GT(faces[2].share, 0.05);
 }
 
 TEST_F(BundledSampleTest, RetryThresholdOutsideZeroOneIsRejected) {
@@ -235,6 +289,11 @@ TEST_F(BundledSampleTest, RetryThresholdOutsideZeroOneIsRejected) {
   o.fine_retry_global_starts = -1;
   EXPECT_THROW(ValidateOptions(o), Error);
   o.fine_retry_global_starts = 17;
+  EXPECT_THROW(ValidateOptions(o), Error);
+  o = RegistrationOptions{};
+  o.fine_retry_orientation_starts = -1;
+  EXPECT_THROW(ValidateOptions(o), Error);
+  o.fine_retry_orientation_starts = 17;
   EXPECT_THROW(ValidateOptions(o), Error);
 }
 

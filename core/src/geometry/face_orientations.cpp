@@ -71,6 +71,50 @@ std::vector<Eigen::Vector3f> PlaneNormals(const Points& points, int neighbours, 
   return normals;
 }
 
+// Greedy: the normal with most unclaimed normals near it (as lines) seeds a
+// direction, refined to their principal direction, which claims its own.
+// Shares are of `total` points.
+std::vector<FaceDirection> ClusterNormals(const std::vector<Eigen::Vector3f>& all, Eigen::Index total,
+                                          const FaceDirectionOptions& options) {
+  if (all.empty()) return {};
+  // Evenly strided (the clustering is quadratic); each kept normal stands for `weight` points.
+  const size_t stride = (all.size() + static_cast<size_t>(options.max_cluster_normals) - 1) /
+                        static_cast<size_t>(options.max_cluster_normals);
+  std::vector<Eigen::Vector3f> normals;
+  for (size_t i = 0; i < all.size(); i += stride) normals.push_back(all[i]);
+  const double weight =
+      static_cast<double>(all.size()) / static_cast<double>(normals.size()) / static_cast<double>(total);
+  const auto cos_in = static_cast<float>(std::cos(Radians(options.cluster_deg)));
+  const size_t n = normals.size();
+  std::vector<int> near(n, 0);
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = 0; j < n; ++j) near[i] += std::abs(normals[i].dot(normals[j])) > cos_in;
+  std::vector<char> claimed(n, 0);
+  std::vector<FaceDirection> out;
+  while (static_cast<int>(out.size()) < options.max_directions) {
+    size_t seed = n;
+    for (size_t i = 0; i < n; ++i)
+      if (!claimed[i] && (seed == n || near[i] > near[seed])) seed = i;
+    if (seed == n || near[seed] < 3) break;
+    Eigen::Matrix3f scatter = Eigen::Matrix3f::Zero();
+    for (size_t j = 0; j < n; ++j)
+      if (!claimed[j] && std::abs(normals[seed].dot(normals[j])) > cos_in)
+        scatter += normals[j] * normals[j].transpose();
+    const Eigen::Vector3f direction = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(scatter).eigenvectors().col(2);
+    int members = 0;
+    for (size_t j = 0; j < n; ++j) {
+      if (claimed[j] || std::abs(direction.dot(normals[j])) <= cos_in) continue;
+      claimed[j] = 1;
+      ++members;
+      for (size_t k = 0; k < n; ++k) near[k] -= std::abs(normals[j].dot(normals[k])) > cos_in;
+    }
+    const double share = members * weight;
+    if (share < options.min_share || members < 3) break;
+    out.push_back({direction.normalized(), share});
+  }
+  return out;
+}
+
 // The rotation taking u1, u2 (and their cross product) onto v1, v2 (and theirs),
 // least squares when the angles differ a little.
 Eigen::Matrix3f AlignPair(const Eigen::Vector3f& u1, const Eigen::Vector3f& u2, const Eigen::Vector3f& v1,
@@ -104,46 +148,19 @@ std::vector<FaceDirection> DominantFaceDirections(const Points& points, const Fa
   Check(options);
   if (!points.allFinite()) Fail("a point has a non-finite coordinate");
   if (points.cols() < options.neighbours) return {};
-  std::vector<Eigen::Vector3f> all = PlaneNormals(points, options.neighbours, options.max_surface_variation);
-  if (all.empty()) return {};
-  // Evenly strided; each kept normal stands for `weight` points.
-  const size_t stride = (all.size() + static_cast<size_t>(options.max_cluster_normals) - 1) /
-                        static_cast<size_t>(options.max_cluster_normals);
-  std::vector<Eigen::Vector3f> normals;
-  for (size_t i = 0; i < all.size(); i += stride) normals.push_back(all[i]);
-  const double weight = static_cast<double>(all.size()) / static_cast<double>(normals.size()) /
-                        static_cast<double>(points.cols());
-  const auto cos_in = static_cast<float>(std::cos(Radians(options.cluster_deg)));
-  const size_t n = normals.size();
-  // Greedy: the normal with most unclaimed normals near it seeds a direction,
-  // refined to their principal direction, which claims its own.
-  std::vector<int> near(n, 0);
-  for (size_t i = 0; i < n; ++i)
-    for (size_t j = 0; j < n; ++j) near[i] += std::abs(normals[i].dot(normals[j])) > cos_in;
-  std::vector<char> claimed(n, 0);
-  std::vector<FaceDirection> out;
-  while (static_cast<int>(out.size()) < options.max_directions) {
-    size_t seed = n;
-    for (size_t i = 0; i < n; ++i)
-      if (!claimed[i] && (seed == n || near[i] > near[seed])) seed = i;
-    if (seed == n || near[seed] < 3) break;
-    Eigen::Matrix3f scatter = Eigen::Matrix3f::Zero();
-    for (size_t j = 0; j < n; ++j)
-      if (!claimed[j] && std::abs(normals[seed].dot(normals[j])) > cos_in)
-        scatter += normals[j] * normals[j].transpose();
-    const Eigen::Vector3f direction = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(scatter).eigenvectors().col(2);
-    int members = 0;
-    for (size_t j = 0; j < n; ++j) {
-      if (claimed[j] || std::abs(direction.dot(normals[j])) <= cos_in) continue;
-      claimed[j] = 1;
-      ++members;
-      for (size_t k = 0; k < n; ++k) near[k] -= std::abs(normals[j].dot(normals[k])) > cos_in;
-    }
-    const double share = members * weight;
-    if (share < options.min_share || members < 3) break;
-    out.push_back({direction.normalized(), share});
+  return ClusterNormals(PlaneNormals(points, options.neighbours, options.max_surface_variation), points.cols(),
+                        options);
+}
+
+std::vector<FaceDirection> DominantFaceDirectionsOfNormals(const Normals& normals, const FaceDirectionOptions& options) {
+  Check(options);
+  std::vector<Eigen::Vector3f> all;
+  for (Eigen::Index i = 0; i < normals.cols(); ++i) {
+    if (!normals.col(i).allFinite() || std::abs(normals.col(i).norm() - 1.0f) > 1e-3f)
+      Fail("normal " + std::to_string(i) + " is not a unit vector");
+    all.push_back(normals.col(i));
   }
-  return out;
+  return ClusterNormals(all, normals.cols(), options);
 }
 
 std::vector<Eigen::Matrix3f> FaceOrientationHypotheses(const std::vector<FaceDirection>& source,

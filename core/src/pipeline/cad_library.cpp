@@ -82,7 +82,9 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   model->fine_centroid = model->fine_points.rowwise().mean();
   const Points centred = model->fine_points.colwise() - model->fine_centroid;
   model->principal_axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(centred * centred.transpose()).eigenvectors();
-  model->face_directions = DominantFaceDirections(model->fine_points, kCadFaceDirections);
+  // A mesh sample's normals are the facets' own (normalization does not turn them).
+  model->face_directions = fine.has_normals() ? DominantFaceDirectionsOfNormals(fine.normals, kCadFaceDirections)
+                                              : DominantFaceDirections(model->fine_points, kCadFaceDirections);
   try {
     // A tessellated mesh of a six-fold flange is not exactly six-fold; 0.2 % of
     // the part's radius is below what a scan resolves (the bundled flange needs

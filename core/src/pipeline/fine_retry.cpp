@@ -126,7 +126,7 @@ std::vector<Eigen::Matrix4f> OrientationStarts(const Points& source, const CadMo
     Eigen::Matrix4f start = Eigen::Matrix4f::Identity();
     start.topLeftCorner<3, 3>() = rotation;
     start.topRightCorner<3, 1>() = cad.fine_centroid - rotation * centroid;
-    for (const auto& voted : VotedTranslations(source, cad, start, step, tau_cad, 1)) ranked.push_back(voted);
+    for (const auto& voted : VotedTranslations(source, cad, start, step, tau_cad, 2)) ranked.push_back(voted);
   }
   return BestFitting(ranked, count);
 }

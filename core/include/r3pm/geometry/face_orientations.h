@@ -45,9 +45,18 @@ struct FaceDirection {
 };
 
 // The directions of the plane faces that carry most points, largest share
-// first. Fewer than `neighbours` points, or none on a plane, give none.
-// Throws kInvalidArgument on a non-finite coordinate or options out of range.
+// first, from normals fitted to each point's neighbours (a scan). Fewer than
+// `neighbours` points, or none on a plane, give none. Throws kInvalidArgument
+// on a non-finite coordinate or options out of range.
 std::vector<FaceDirection> DominantFaceDirections(const Points& points, const FaceDirectionOptions& options = {});
+
+// The same from each point's own unit normal (a sample of a CAD mesh, whose
+// facet normals are exact: a narrow face, such as a plate's edge, that a
+// fitted normal would straddle, still counts). `neighbours` and
+// `max_surface_variation` are not used. Throws kInvalidArgument on a normal
+// that is not unit or options out of range.
+std::vector<FaceDirection> DominantFaceDirectionsOfNormals(const Normals& normals,
+                                                           const FaceDirectionOptions& options = {});
 
 struct FaceOrientationOptions {
   // A pair of source directions matches a pair of target directions when the
