@@ -4,6 +4,7 @@
 
 #include "micro_benchmarks.h"
 #include "r3pm/geometry/self_symmetry.h"
+#include "r3pm/geometry/face_orientations.h"
 #include "r3pm/geometry/translation_vote.h"
 #include "r3pm/net/context_hypotheses.h"
 #include "r3pm/pipeline/registrar.h"
@@ -67,6 +68,22 @@ void TranslationVote(benchmark::State& state, MicroWorld& world) {
     benchmark::DoNotOptimize(found.data());
   }
   state.counters["peaks"] = static_cast<double>(peaks);
+}
+
+// The retry's orientation hypotheses as it forms them: the face directions of
+// the scan's GICP points (normals fitted to 32 neighbours each) paired with the
+// CAD's, which the library finds once at load. Each hypothesis then costs a
+// translation vote (above) and two fitness checks. It does not depend on N.
+void FaceOrientations(benchmark::State& state, MicroWorld& world) {
+  const StageInputs& in = world.Inputs(state.range(0));
+  size_t hypotheses = 0;
+  for (auto _ : state) {
+    const std::vector<Eigen::Matrix3f> found = FaceOrientationHypotheses(
+        DominantFaceDirections(in.fine_source, {.max_directions = 3, .min_share = 0.03}), in.cad->face_directions);
+    hypotheses = found.size();
+    benchmark::DoNotOptimize(found.data());
+  }
+  state.counters["hypotheses"] = static_cast<double>(hypotheses);
 }
 
 // The CAD library's symmetry search on the bracket's fine sample (CAD units),
@@ -136,6 +153,7 @@ void RegisterPipelineBenchmarks(MicroWorld& world) {
   each_n(benchmark::RegisterBenchmark("global_hypotheses", bind(GlobalHypotheses)));
   each_n(benchmark::RegisterBenchmark("cad_library_load", bind(CadLibraryLoad)));
   benchmark::RegisterBenchmark("translation_vote", bind(TranslationVote))->Arg(512)->ArgName("N")->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("face_orientations", bind(FaceOrientations))->Arg(512)->ArgName("N")->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("cad_symmetry", bind(CadSymmetry))->Arg(512)->ArgName("N")->Unit(benchmark::kMillisecond);
   each_n(benchmark::RegisterBenchmark("registrar", bind(RegistrarRegister)));
 }
