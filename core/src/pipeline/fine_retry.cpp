@@ -27,8 +27,11 @@ double Fitness(const Points& source, const CadModel& cad, const Eigen::Matrix4f&
   return source.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(source.cols()) : 0.0;
 }
 
+// Starts, each with its fitness.
+using RankedStarts = std::vector<std::pair<double, Eigen::Matrix4f>>;
+
 // The `count` starts of highest fitness, ties in the given order.
-std::vector<Eigen::Matrix4f> BestFitting(const std::vector<std::pair<double, Eigen::Matrix4f>>& ranked, int count) {
+std::vector<Eigen::Matrix4f> BestFitting(const RankedStarts& ranked, int count) {
   std::vector<size_t> order(ranked.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   // Indices, not the pairs: std::stable_sort's buffer ignores Eigen's alignment.
@@ -82,8 +85,6 @@ std::vector<Eigen::Matrix4f> ProbeStarts(const Eigen::Matrix4f& estimate, const 
   return starts;
 }
 
-using RankedStarts = std::vector<std::pair<double, Eigen::Matrix4f>>;
-
 // `fit` moved to each of the `peaks` translations that the vote at its
 // rotation finds, with its fitness.
 RankedStarts VotedTranslations(const Points& source, const CadModel& cad, const Eigen::Matrix4f& fit, float step,
@@ -115,7 +116,8 @@ constexpr FaceDirectionOptions kScanFaceDirections{.max_directions = 3, .min_sha
 
 // Starts that do not depend on the estimate: the rotations that lay the scan's
 // faces onto the CAD's (at most FaceOrientationOptions::max_hypotheses, about
-// 3 ms each), each at its best voted translation, the `count` that fit best.
+// 3 ms each), each at the two translations its vote finds, the `count` that
+// fit best.
 std::vector<Eigen::Matrix4f> OrientationStarts(const Points& source, const CadModel& cad, float step, double tau_cad,
                                                int count) {
   const std::vector<Eigen::Matrix3f> rotations =

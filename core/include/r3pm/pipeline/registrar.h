@@ -82,7 +82,10 @@ struct RegistrationOptions {
   // faces onto the CAD model's (geometry/face_orientations.h), each moved to
   // its voted translation, the this many that fit best; for a coarse estimate
   // turned far off on a part whose faces the scan sees. Needs no network.
-  // 0 disables. [0, 16].
+  // Measured with r3pm-bench (r3pm+gicp, P2, 0 against 3): 75 / 62 / 49 ->
+  // 83 / 74 / 70 % at 45 / 90 / 180 deg, p90 at 45 deg 272 -> 515 ms; on
+  // generated:3000000:200 at 45 deg 72.5 -> 76.5 %. About 3 ms per rotation
+  // (at most 128), on requests that nothing else fitted. 0 disables. [0, 16].
   int fine_retry_orientation_starts = 3;
   std::optional<double> tolerance;     // tau in scan units; default 1 % of the CAD bbox diagonal
   uint64_t seed = 0;                   // subsampling seed: same seed + input -> same result
