@@ -30,6 +30,15 @@ class BundledSampleTest : public ::testing::Test {
     scan_ = ReadPointCloud(samples + "angle_bracket_scan.ply");
     truth_ = ReadTransform(samples + "angle_bracket_scan.pose.txt");
   }
+  // The truth turned by `degrees` about CAD axis `axis` through the CAD centroid.
+  static Eigen::Matrix4d TurnedTruth(int axis, double degrees) {
+    const Eigen::Vector3d centroid = cad_->evaluation_points.rowwise().mean().cast<double>();
+    Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
+    turn.topLeftCorner<3, 3>() =
+        Eigen::AngleAxisd(degrees * std::numbers::pi / 180.0, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+    turn.topRightCorner<3, 1>() = centroid - turn.topLeftCorner<3, 3>() * centroid;
+    return turn * truth_;
+  }
   static std::shared_ptr<const R3pmNet> net_;
   static std::shared_ptr<const CadModel> cad_;
   static PointCloud scan_;       // the bundled one-sided scan of the bracket
@@ -80,16 +89,11 @@ TEST_F(BundledSampleTest, FitnessRetryLeavesTheWrongFaceOfAPlate) {
 TEST_F(BundledSampleTest, FitnessRetryTurnsAStartThatIsOffAboutOneAxis) {
   // Start GICP from the truth turned about a CAD axis through the CAD centroid, by
   // more than GICP's basin: the shifted starts alone stay stuck, a turned one gets out.
-  const Eigen::Vector3d centroid = cad_->evaluation_points.rowwise().mean().cast<double>();
   const Registrar registrar(net_);
   for (const auto& [axis, degrees] : {std::pair{0, 50.0}, std::pair{2, 60.0}}) {
-    Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
-    turn.topLeftCorner<3, 3>() =
-        Eigen::AngleAxisd(degrees * std::numbers::pi / 180.0, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
-    turn.topRightCorner<3, 1>() = centroid - turn.topLeftCorner<3, 3>() * centroid;
     RegistrationOptions options;
     options.coarse = CoarseMethod::kNone;
-    options.initial_guess = turn * truth_;
+    options.initial_guess = TurnedTruth(axis, degrees);
     options.fine_retry_below_fitness = 0.8;
     options.fine_retry_voted_starts = 0;  // this test is about the turned starts
     options.fine_retry_orientation_starts = 0;
@@ -145,16 +149,11 @@ TEST_F(BundledSampleTest, GlobalStartsRecoverAScanTurnedBeyondEveryLocalStart) {
   // The scan handed over turned by 150 deg about each CAD axis in turn (a wrong
   // initial guess): the network's soft matching and every local retry start stay
   // far off; the hypotheses from its local descriptors do not depend on the start.
-  const Eigen::Vector3d centroid = cad_->evaluation_points.rowwise().mean().cast<double>();
   const Registrar registrar(net_);
   int rescued = 0;
   for (int axis = 0; axis < 3; ++axis) {
-    Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
-    turn.topLeftCorner<3, 3>() =
-        Eigen::AngleAxisd(150.0 * std::numbers::pi / 180.0, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
-    turn.topRightCorner<3, 1>() = centroid - turn.topLeftCorner<3, 3>() * centroid;
     RegistrationOptions options;
-    options.initial_guess = turn * truth_;
+    options.initial_guess = TurnedTruth(axis, 150.0);
     options.fine_retry_below_fitness = 0.8;
     options.fine_retry_voted_starts = 0;  // this test is about the global starts
     options.fine_retry_orientation_starts = 0;
@@ -214,17 +213,12 @@ TEST_F(BundledSampleTest, OrientationStartsRecoverAScanTurnedFarWithoutTheNetwor
   // network: every local start and vote stays far off. The bracket's plates
   // lie in three orientations and the scan sees two of them, so a pairing of
   // its face normals with the CAD's is the truth, wherever the start was.
-  const Eigen::Vector3d centroid = cad_->evaluation_points.rowwise().mean().cast<double>();
   const Registrar registrar(net_);
   int rescued = 0;
   for (int axis = 0; axis < 3; ++axis) {
-    Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
-    turn.topLeftCorner<3, 3>() =
-        Eigen::AngleAxisd(150.0 * std::numbers::pi / 180.0, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
-    turn.topRightCorner<3, 1>() = centroid - turn.topLeftCorner<3, 3>() * centroid;
     RegistrationOptions options;
     options.coarse = CoarseMethod::kNone;
-    options.initial_guess = turn * truth_;
+    options.initial_guess = TurnedTruth(axis, 150.0);
     options.fine_retry_orientation_starts = 0;
     const RegistrationResult local = registrar.Register(scan_, *cad_, options);
     options.fine_retry_orientation_starts = RegistrationOptions{}.fine_retry_orientation_starts;
