@@ -154,7 +154,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   int fine_global_starts = RegistrationOptions{}.fine_retry_global_starts;
   app.add_option("--fine-retry-global", fine_global_starts,
-                 "r3pm+gicp: global starts from the network's local descriptors, last in the retry (0: none)")
+                 "r3pm+gicp: global starts from the network's local descriptors, after every local start (0: none)")
       ->check(CLI::Range(0, 16))
       ->capture_default_str();
   int fine_orientation_starts = RegistrationOptions{}.fine_retry_orientation_starts;

@@ -90,6 +90,32 @@ TEST(CadLibraryTest, TessellationSlackIsWhatFindsTheBundledFlangesSixFoldAxis) {
   EXPECT_THROW(FindSelfSymmetries(sample, {.size_slack = 0.06, .seed = seed}), Error);
 }
 
+TEST(CadLibraryTest, FaceDirectionsComeFromFacetsForMeshesAndAreFittedForClouds) {
+  // A cube: three face directions either way. The cloud's own normals are
+  // not trusted (here they are not even unit): its directions are fitted.
+  TriangleMesh cube;
+  cube.vertices.resize(3, 8);
+  for (int i = 0; i < 8; ++i) cube.vertices.col(i) << (i & 1) * 20.0, ((i >> 1) & 1) * 20.0, ((i >> 2) & 1) * 20.0;
+  cube.faces.resize(3, 12);
+  cube.faces << 0, 0, 4, 4, 0, 0, 2, 2, 0, 0, 1, 1,  //
+      2, 3, 5, 7, 1, 5, 3, 7, 4, 6, 3, 7,            //
+      3, 1, 7, 6, 5, 4, 7, 6, 6, 2, 7, 5;
+  const auto from_mesh = CadLibrary::BuildModel("cube", cube, nullptr, testing::SmallLibrarySettings());
+  PointCloud cloud = SampleSurfaceUniform(cube, 4096, 1);
+  cloud.normals *= 2.0f;
+  const auto from_cloud = CadLibrary::BuildModel("cube", cloud, 0, nullptr, testing::SmallLibrarySettings());
+  for (const auto* model : {from_mesh.get(), from_cloud.get()}) {
+    ASSERT_EQ(model->face_directions.size(), 3u);
+    for (const FaceDirection& f : model->face_directions) {
+      EXPECT_GT(f.direction.cwiseAbs().maxCoeff(), std::cos(2.0 * std::numbers::pi / 180.0));  // an axis
+      // Exact facet normals put every point on its face; a fitted normal near
+      // an edge straddles two faces and counts for neither.
+      if (model == from_mesh.get()) EXPECT_NEAR(f.share, 1.0 / 3.0, 0.05);
+      else EXPECT_GT(f.share, 0.1);
+    }
+  }
+}
+
 TEST(CadLibraryTest, UnknownIdNamesIt) {
   testing::TempDir dir;
   WritePly(dir / "flange.ply", testing::FlangeMesh());

@@ -64,8 +64,9 @@ Points Normalized(const Similarity& normalization, const Points& points) {
 // (a bracket's three, a housing's bosses and ribs).
 constexpr FaceDirectionOptions kCadFaceDirections{.max_directions = 8, .min_share = 0.01};
 
+// `from_mesh`: `fine` is a sample of a mesh, with its facets' normals.
 std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const PointCloud& evaluation,
-                                      const PointCloud& network, const PointCloud& fine,
+                                      const PointCloud& network, const PointCloud& fine, bool from_mesh,
                                       const R3pmNet* net, const CadLibrarySettings& settings) {
   model->unit = settings.unit;
   model->normalization = UnitSphereNormalization(evaluation.points);
@@ -82,9 +83,11 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   model->fine_centroid = model->fine_points.rowwise().mean();
   const Points centred = model->fine_points.colwise() - model->fine_centroid;
   model->principal_axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(centred * centred.transpose()).eigenvectors();
-  // A mesh sample's normals are the facets' own (normalization does not turn them).
-  model->face_directions = fine.has_normals() ? DominantFaceDirectionsOfNormals(fine.normals, kCadFaceDirections)
-                                              : DominantFaceDirections(model->fine_points, kCadFaceDirections);
+  // A mesh sample's normals are the facets' own (normalization does not turn
+  // them); a cloud's, if it has any, may be anything, so they are fitted.
+  model->face_directions = from_mesh && fine.has_normals()
+                               ? DominantFaceDirectionsOfNormals(fine.normals, kCadFaceDirections)
+                               : DominantFaceDirections(model->fine_points, kCadFaceDirections);
   try {
     // A tessellated mesh of a six-fold flange is not exactly six-fold; 0.2 % of
     // the part's radius is below what a scan resolves (the bundled flange needs
@@ -127,7 +130,7 @@ std::shared_ptr<const CadModel> CadLibrary::BuildModel(std::string id, const Poi
   PointCloud network =
       Subsample(cloud, settings.network_points, SubsampleMethod::kFarthest, seed ^ kNetworkSalt);
   PointCloud fine = Subsample(cloud, settings.fine_points, SubsampleMethod::kRandom, seed ^ kFineSalt);
-  return FinishModel(std::move(model), evaluation, network, fine, net, settings);
+  return FinishModel(std::move(model), evaluation, network, fine, false, net, settings);
 }
 
 std::shared_ptr<const CadModel> CadLibrary::BuildModel(std::string id, const TriangleMesh& mesh,
@@ -146,7 +149,7 @@ std::shared_ptr<const CadModel> CadLibrary::BuildModel(std::string id, const Tri
   PointCloud evaluation = SampleSurfaceUniform(mesh, evaluation_n, seed ^ kEvaluationSalt);
   PointCloud network = SampleSurfaceEven(mesh, settings.network_points, seed ^ kNetworkSalt);
   PointCloud fine = SampleSurfaceUniform(mesh, settings.fine_points, seed ^ kFineSalt);
-  return FinishModel(std::move(model), evaluation, network, fine, net, settings);
+  return FinishModel(std::move(model), evaluation, network, fine, true, net, settings);
 }
 
 CadLibrary CadLibrary::LoadDirectory(const std::filesystem::path& dir, const R3pmNet* net,
