@@ -79,7 +79,7 @@ void FaceOrientations(benchmark::State& state, MicroWorld& world) {
   size_t hypotheses = 0;
   for (auto _ : state) {
     const std::vector<Eigen::Matrix3f> found = FaceOrientationHypotheses(
-        DominantFaceDirections(in.fine_source, {.max_directions = 3, .min_share = 0.03}), in.cad->face_directions);
+        DominantFaceDirections(in.fine_source, kScanFaceDirections), in.cad->face_directions);
     hypotheses = found.size();
     benchmark::DoNotOptimize(found.data());
   }

@@ -108,7 +108,7 @@ TEST(FaceOrientationHypotheses, IncludeTheTruthForAScanOfTwoFaces) {
   // The scan sees the two larger plates only, turned far from the part's pose.
   const Points part = Corner(4096, 4);
   const Points scan = kTurn * Corner(1024, 5, 1.9f, 0.01f);
-  const std::vector<FaceDirection> scan_faces = DominantFaceDirections(scan, {.max_directions = 3, .min_share = 0.03});
+  const std::vector<FaceDirection> scan_faces = DominantFaceDirections(scan, kScanFaceDirections);
   ASSERT_EQ(scan_faces.size(), 2u);
   const std::vector<Eigen::Matrix3f> rotations = FaceOrientationHypotheses(scan_faces, DominantFaceDirections(part));
   EXPECT_LT(ClosestDeg(rotations, kTurn.transpose()), 3.0);

@@ -60,10 +60,6 @@ Points Normalized(const Similarity& normalization, const Points& points) {
   return normalization.Apply(points);
 }
 
-// A part's faces in up to 8 orientations, each on at least 1 % of its surface
-// (a bracket's three, a housing's bosses and ribs).
-constexpr FaceDirectionOptions kCadFaceDirections{.max_directions = 8, .min_share = 0.01};
-
 // `from_mesh`: `fine` is a sample of a mesh, with its facets' normals.
 std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const PointCloud& evaluation,
                                       const PointCloud& network, const PointCloud& fine, bool from_mesh,
@@ -86,8 +82,8 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   // A mesh sample's normals are the facets' own (normalization does not turn
   // them); a cloud's, if it has any, may be anything, so they are fitted.
   model->face_directions = from_mesh && fine.has_normals()
-                               ? DominantFaceDirectionsOfNormals(fine.normals, kCadFaceDirections)
-                               : DominantFaceDirections(model->fine_points, kCadFaceDirections);
+                               ? DominantFaceDirectionsOfNormals(fine.normals, kPartFaceDirections)
+                               : DominantFaceDirections(model->fine_points, kPartFaceDirections);
   try {
     // A tessellated mesh of a six-fold flange is not exactly six-fold; 0.2 % of
     // the part's radius is below what a scan resolves (the bundled flange needs

@@ -110,10 +110,6 @@ std::vector<Eigen::Matrix4f> VotedStarts(const Points& source, const CadModel& c
   return BestFitting(VotedTranslations(source, cad, fit, step, tau_cad, 2 * count), count);
 }
 
-// A scan's faces: up to 3 orientations, each on at least 3 % of its points
-// (fewer and smaller than a whole part's, which the scan sees only in part).
-constexpr FaceDirectionOptions kScanFaceDirections{.max_directions = 3, .min_share = 0.03};
-
 // Starts that do not depend on the estimate: the rotations that lay the scan's
 // faces onto the CAD's (at most FaceOrientationOptions::max_hypotheses, about
 // 3 ms each), each at the two translations its vote finds, the `count` that

@@ -39,6 +39,13 @@ struct FaceDirectionOptions {
   Eigen::Index max_cluster_normals = 1024;
 };
 
+// What the registrar uses. A scan sees a part only in part: up to 3
+// orientations, each on at least 3 % of its points. A whole part: up to 8,
+// each on at least 1 % of its surface (a bracket's three, a housing's bosses
+// and ribs).
+inline constexpr FaceDirectionOptions kScanFaceDirections{.max_directions = 3, .min_share = 0.03};
+inline constexpr FaceDirectionOptions kPartFaceDirections{.max_directions = 8, .min_share = 0.01};
+
 struct FaceDirection {
   Eigen::Vector3f direction;  // unit; its sign carries no meaning
   double share = 0;           // of all points, on faces with this normal
