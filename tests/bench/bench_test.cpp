@@ -279,6 +279,34 @@ TEST(BenchMethods, EveryMethodRegistersAnEasyPairAndFailuresAreScored) {
   EXPECT_THROW(MethodFromString("ransac"), Error);
 }
 
+TEST(BenchMethods, FitnessRetryRescuesAP2ScanWhoseWrongFitIsJustAboveNinetyFivePercent) {
+  // part-2000009#1 of `--protocol p2 --data generated:2000000:100`: its first
+  // fit is 37 deg off yet lays just over 95 % of the scan within tau, so a retry
+  // threshold of 0.95 accepts it. The default threshold retries and gets there.
+  ShapePool pool{ShapePoolSettings{}};
+  pool.AddGeneratedParts(2'000'000, 10);
+  const ProtocolRequest request = Request(PairProtocol::kP2, {1});  // 45 deg, symmetries on, as the bench
+  const BenchPair pair = MakeProtocolPairs(pool, request).at(9);
+  ASSERT_EQ(pair.name, "part-2000009#1");
+  const LoadedModel model = LoadModelOrDefault(R3PM_DEFAULT_MODEL, true);
+  const Registrar registrar(model.net);
+  MethodSettings settings;
+  const PreparedTarget target = PrepareTarget(pair, {Method::kR3pmGicp}, model.net.get(), settings);
+  const TruthFit truth = GroundTruthFit(pair, target.tree);
+  NetWorkspace workspace;
+  const auto score = [&](double below_fitness) {
+    settings.r3pm.fine_retry_below_fitness = below_fitness;
+    const MethodRun run = RunMethod(Method::kR3pmGicp, pair, target, registrar, settings, workspace, PairSeed(0, 9));
+    EXPECT_TRUE(run.error.empty()) << run.error;
+    return ScorePair(pair, target.tree, truth, run, Method::kR3pmGicp);
+  };
+  const PairScore at_95 = score(0.95);
+  EXPECT_FALSE(at_95.success) << "RRE " << at_95.rre << ": the case this test is about is gone";
+  EXPECT_GT(at_95.rre, 10.0);
+  const PairScore by_default = score(RegistrationOptions{}.fine_retry_below_fitness);
+  EXPECT_TRUE(by_default.success) << "RRE " << by_default.rre << " RTE " << by_default.rte;
+}
+
 // --- P3 manifests -------------------------------------------------------------
 
 void WriteText(const std::filesystem::path& path, const std::string& text) {

@@ -17,7 +17,7 @@ struct FineStageResult {
 
 // RegistrationOptions::fine_retry_*.
 struct RetrySettings {
-  double below_fitness = 0.95;  // <= 0: no retry
+  double below_fitness = 0.96;  // <= 0: no retry
   double turn_deg = 20.0;       // 0: no turned starts
   int shift_steps = 4;          // shifted starts at 1 .. shift_steps steps
   int probe_iterations = 10;    // GICP iterations of each probe

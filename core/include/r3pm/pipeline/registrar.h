@@ -41,10 +41,16 @@ struct RegistrationOptions {
   // a fit of 0.8-0.95 is often wrong. Measured with r3pm-bench (r3pm+gicp, P2
   // at 45 deg, generated:3000000:200, voted starts on) 0.8 against 0.95:
   // 59.5 -> 72.5 %, median 85 -> 104 ms, as the retry runs on more requests.
-  // Clean and real scans fit above 0.95 and do not retry (P1 and P3 medians
-  // unchanged). Lower it for a scanner whose noise is a large share of tau.
+  // A scan 10-40 deg off can still lay 95-96 % of its points on the surface;
+  // 0.95 against 0.96 (same bench, P2 45 deg, generated:2000000:100): 83 ->
+  // 85 %, generated:3000000:200: 76.5 -> 77.5 %, P2 90 deg 74 -> 79 %, medians
+  // unchanged. 0.97 gains a little more on P2 but retries on real scans (the
+  // bunny range scans' p90 55 -> 510 ms); at 0.96 they do not retry (P3 median
+  // and p90 unchanged; P1 unchanged even at 0.97). A retried request keeps its
+  // first fit unless a probe fits better, so a threshold above what a scanner's
+  // outlier share allows mostly costs latency: lower it for such a scanner.
   // 0 disables.
-  double fine_retry_below_fitness = 0.95;
+  double fine_retry_below_fitness = 0.96;
   // The retry also starts from the estimate turned by +-this many degrees about
   // each principal axis: a coarse estimate off about one axis by more than GICP's
   // basin. Measured with r3pm-bench (r3pm+gicp, 0 against 20): P2 at 45 deg on 300
