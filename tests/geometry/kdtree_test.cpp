@@ -193,6 +193,46 @@ TEST(KdTree, NearestAllOfNoQueriesIsEmpty) {
   EXPECT_TRUE(tree.NearestAll(Points(3, 0), 2).empty());
 }
 
+// AnyWithin answers exactly "is the nearest point within the radius", for
+// queries on, near and far from the cloud, and at distances a lattice makes equal.
+void ExpectAnyWithinIsNearestWithin(const Points& points, const Points& queries, float radius) {
+  const KdTree tree(points);
+  size_t inside = 0;
+  for (Eigen::Index j = 0; j < queries.cols(); ++j) {
+    const bool expected = tree.Nearest(queries.col(j)).squared_distance <= radius * radius;
+    inside += expected;
+    EXPECT_EQ(tree.AnyWithin(queries.col(j), radius), expected) << "query " << j;
+  }
+  EXPECT_GT(inside, 0u) << "no query was covered: the test would not see a missed point";
+  EXPECT_LT(inside, static_cast<size_t>(queries.cols())) << "every query was covered: the test would not see a false hit";
+}
+
+TEST(KdTree, AnyWithinIsTheNearestPointWithinTheRadius) {
+  ExpectAnyWithinIsNearestWithin(RandomCloud(3000, 31), RandomCloud(400, 32, 1.5), 0.05f);
+  ExpectAnyWithinIsNearestWithin(RandomCloud(3000, 31), RandomCloud(400, 32, 1.5), 0.2f);
+  // Lattice queries moved half a step along x (exactly at the radius: counted)
+  // or along x and y (outside it).
+  Points moved = LatticeCloud(100, 10);
+  for (Eigen::Index j = 0; j < moved.cols(); ++j) moved.col(j) += Eigen::Vector3f(0.5f, j % 2 ? 0.5f : 0.0f, 0.0f);
+  ExpectAnyWithinIsNearestWithin(LatticeCloud(1500, 9), moved, 0.5f);
+  // A query on a point is within radius 0 of it; one far off is within 1 of none.
+  const Points points = RandomCloud(100, 33);
+  const KdTree tree(points);
+  EXPECT_TRUE(tree.AnyWithin(points.col(7), 0.0f));
+  EXPECT_FALSE(tree.AnyWithin(Eigen::Vector3f(50, 50, 50), 1.0f));
+}
+
+TEST(KdTree, AnyWithinRejectsBadArguments) {
+  const KdTree tree(RandomCloud(10, 34));
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  EXPECT_THROW(tree.AnyWithin(Eigen::Vector3f::Zero(), -0.1f), Error);
+  EXPECT_THROW(tree.AnyWithin(Eigen::Vector3f::Zero(), nan), Error);
+  EXPECT_THROW(tree.AnyWithin(Eigen::Vector3f::Zero(), inf), Error);
+  EXPECT_THROW(tree.AnyWithin(Eigen::Vector3f(nan, 0, 0), 0.5f), Error);
+  EXPECT_THROW(KdTree().AnyWithin(Eigen::Vector3f::Zero(), 0.5f), Error);
+}
+
 TEST(KdTree, EmptyTreeQueriesThrowFailedPrecondition) {
   const KdTree built_empty{Points(3, 0)};
   const KdTree default_constructed;

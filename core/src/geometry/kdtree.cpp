@@ -192,6 +192,30 @@ class KdTree::RadiusSearch {
   std::vector<Neighbor> found_;
 };
 
+// Existence within a radius: once a point is found no far cell is visited, so
+// the search is one descent to the query's leaf for most queries on a surface.
+class KdTree::AnyWithinSearch {
+ public:
+  AnyWithinSearch(const KdTree& tree, const Eigen::Vector3f& query, float squared_radius)
+      : tree_(tree), query_(query), squared_radius_(squared_radius) {}
+
+  bool Run() {
+    std::array<float, 3> offset = {0.0f, 0.0f, 0.0f};
+    auto leaf = [this](const float* d, int32_t, int32_t count) {
+      for (int32_t i = 0; i < count && !found_; ++i) found_ = d[i] <= squared_radius_;
+    };
+    auto visit_far = [this](float cell_distance) { return !found_ && cell_distance <= squared_radius_; };
+    tree_.Descend(0, 0.0f, offset, query_, leaf, visit_far);
+    return found_;
+  }
+
+ private:
+  const KdTree& tree_;
+  const Eigen::Vector3f query_;
+  const float squared_radius_;
+  bool found_ = false;
+};
+
 // Builds the node array over a contiguous copy of the points (coordinates and
 // original index together), so partitioning never chases indices into points_.
 class KdTree::Builder {
@@ -335,6 +359,14 @@ std::vector<Neighbor> KdTree::KNearestWithin(const Eigen::Vector3f& query, int k
                 "KdTree::KNearestWithin: radius must be finite and >= 0, got " + std::to_string(radius));
   CheckQuery(query);
   return RadiusSearch(*this, query, radius * radius).Run(static_cast<size_t>(k));
+}
+
+bool KdTree::AnyWithin(const Eigen::Vector3f& query, float radius) const {
+  if (!(radius >= 0.0f) || !std::isfinite(radius))
+    throw Error(ErrorCode::kInvalidArgument,
+                "KdTree::AnyWithin: radius must be finite and >= 0, got " + std::to_string(radius));
+  CheckQuery(query);
+  return AnyWithinSearch(*this, query, radius * radius).Run();
 }
 
 std::vector<Neighbor> KdTree::NearestAll(const Points& queries, int threads) const {

@@ -18,12 +18,12 @@ namespace {
 double Fitness(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate, double tau_cad) {
   const Eigen::Matrix4d to_cad = SimilarityMatrix(cad.normalization.Inverse());
   const Points aligned = TransformPoints(to_cad * estimate.cast<double>(), source);
-  // A search bounded by tau: most points of a wrong pose are far from the
-  // surface, and an unbounded nearest search would visit much of the tree for each.
+  // A search bounded by tau that ends at the first point found: most points of
+  // a wrong pose are far from the surface, and those of a right one are covered
+  // by the first leaf they fall in.
   const auto tau = static_cast<float>(tau_cad);
   Eigen::Index inliers = 0;
-  for (Eigen::Index i = 0; i < aligned.cols(); ++i)
-    inliers += !cad.evaluation_tree.KNearestWithin(aligned.col(i), 1, tau).empty();
+  for (Eigen::Index i = 0; i < aligned.cols(); ++i) inliers += cad.evaluation_tree.AnyWithin(aligned.col(i), tau);
   return source.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(source.cols()) : 0.0;
 }
 

@@ -33,6 +33,10 @@ class KdTree {
   // The k nearest of those within `radius` (squared distance <= radius^2), closest
   // first: KNearest(k) cut at the radius, found without a k-heap.
   std::vector<Neighbor> KNearestWithin(const Eigen::Vector3f& query, int k, float radius) const;
+  // Whether any point lies within `radius` (squared distance <= radius^2): the
+  // search ends at the first one found, so it is cheaper than KNearestWithin(1)
+  // when only the count of covered queries matters (fitness).
+  bool AnyWithin(const Eigen::Vector3f& query, float radius) const;
   // Nearest neighbour of every column of `queries`, split over `threads`.
   std::vector<Neighbor> NearestAll(const Points& queries, int threads = 1) const;
 
@@ -52,6 +56,7 @@ class KdTree {
   class NearestSearch;
   class KNearestSearch;
   class RadiusSearch;
+  class AnyWithinSearch;
 
   void CheckQuery(const Eigen::Vector3f& query) const;
   // The depth-first descent all searches share (defined in kdtree.cpp).
