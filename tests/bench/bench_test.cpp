@@ -285,7 +285,8 @@ TEST(BenchMethods, FitnessRetryRescuesAP2ScanWhoseWrongFitIsJustAboveNinetyFiveP
   // threshold of 0.95 accepts it. The default threshold retries and gets there.
   ShapePool pool{ShapePoolSettings{}};
   pool.AddGeneratedParts(2'000'000, 10);
-  const ProtocolRequest request = Request(PairProtocol::kP2, {1});  // 45 deg, symmetries on, as the bench
+  // 45 deg and the parts' symmetries as valid poses, as the bench.
+  const ProtocolRequest request = Request(PairProtocol::kP2, {1});
   const BenchPair pair = MakeProtocolPairs(pool, request).at(9);
   ASSERT_EQ(pair.name, "part-2000009#1");
   const LoadedModel model = LoadModelOrDefault(R3PM_DEFAULT_MODEL, true);
@@ -296,7 +297,8 @@ TEST(BenchMethods, FitnessRetryRescuesAP2ScanWhoseWrongFitIsJustAboveNinetyFiveP
   NetWorkspace workspace;
   const auto score = [&](double below_fitness) {
     settings.r3pm.fine_retry_below_fitness = below_fitness;
-    const MethodRun run = RunMethod(Method::kR3pmGicp, pair, target, registrar, settings, workspace, PairSeed(0, 9));
+    const MethodRun run =
+        RunMethod(Method::kR3pmGicp, pair, target, registrar, settings, workspace, PairSeed(0, 9));
     EXPECT_TRUE(run.error.empty()) << run.error;
     return ScorePair(pair, target.tree, truth, run, Method::kR3pmGicp);
   };

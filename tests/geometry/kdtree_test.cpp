@@ -204,7 +204,8 @@ void ExpectAnyWithinIsNearestWithin(const Points& points, const Points& queries,
     EXPECT_EQ(tree.AnyWithin(queries.col(j), radius), expected) << "query " << j;
   }
   EXPECT_GT(inside, 0u) << "no query was covered: the test would not see a missed point";
-  EXPECT_LT(inside, static_cast<size_t>(queries.cols())) << "every query was covered: the test would not see a false hit";
+  EXPECT_LT(inside, static_cast<size_t>(queries.cols()))
+      << "every query was covered: the test would not see a false hit";
 }
 
 TEST(KdTree, AnyWithinIsTheNearestPointWithinTheRadius) {
@@ -213,7 +214,8 @@ TEST(KdTree, AnyWithinIsTheNearestPointWithinTheRadius) {
   // Lattice queries moved half a step along x (exactly at the radius: counted)
   // or along x and y (outside it).
   Points moved = LatticeCloud(100, 10);
-  for (Eigen::Index j = 0; j < moved.cols(); ++j) moved.col(j) += Eigen::Vector3f(0.5f, j % 2 ? 0.5f : 0.0f, 0.0f);
+  for (Eigen::Index j = 0; j < moved.cols(); ++j)
+    moved.col(j) += Eigen::Vector3f(0.5f, j % 2 ? 0.5f : 0.0f, 0.0f);
   ExpectAnyWithinIsNearestWithin(LatticeCloud(1500, 9), moved, 0.5f);
   // A query on a point is within radius 0 of it; one far off is within 1 of none.
   const Points points = RandomCloud(100, 33);

@@ -204,7 +204,9 @@ class KdTree::AnyWithinSearch {
     auto leaf = [this](const float* d, int32_t, int32_t count) {
       for (int32_t i = 0; i < count && !found_; ++i) found_ = d[i] <= squared_radius_;
     };
-    auto visit_far = [this](float cell_distance) { return !found_ && cell_distance <= squared_radius_; };
+    auto visit_far = [this](float cell_distance) {
+      return !found_ && cell_distance <= squared_radius_;
+    };
     tree_.Descend(0, 0.0f, offset, query_, leaf, visit_far);
     return found_;
   }

@@ -23,7 +23,8 @@ double Fitness(const Points& source, const CadModel& cad, const Eigen::Matrix4f&
   // by the first leaf they fall in.
   const auto tau = static_cast<float>(tau_cad);
   Eigen::Index inliers = 0;
-  for (Eigen::Index i = 0; i < aligned.cols(); ++i) inliers += cad.evaluation_tree.AnyWithin(aligned.col(i), tau);
+  for (Eigen::Index i = 0; i < aligned.cols(); ++i)
+    inliers += cad.evaluation_tree.AnyWithin(aligned.col(i), tau);
   return source.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(source.cols()) : 0.0;
 }
 
