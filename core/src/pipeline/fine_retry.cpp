@@ -133,20 +133,21 @@ std::vector<Eigen::Matrix4f> OrientationStarts(const Points& source, const CadMo
 }  // namespace
 
 FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate,
-                                const FineSettings& settings, double tau_cad, const RetrySettings& retry,
+                                const RegistrationOptions& options, double tau_cad,
                                 const std::function<std::vector<Eigen::Matrix4f>()>& global_starts) {
+  const FineSettings& settings = options.fine;
   FineStageResult best;
   // The scan's KD-tree and covariances, once for every run below.
   const std::shared_ptr<const FineSource> prepared = FineSource::Build(source, settings);
   best.fine = RefineAlignment(*prepared, *cad.fine_target, estimate, settings);
-  if (retry.below_fitness <= 0) return best;
+  if (options.fine_retry_below_fitness <= 0) return best;
   best.fitness = Fitness(source, cad, best.fine.transform, tau_cad);
-  if (best.fitness >= retry.below_fitness) return best;
+  if (best.fitness >= options.fine_retry_below_fitness) return best;
   // Short probes from the shifted and turned starts; only the best probe is refined
   // fully, so a retry costs a few GICP runs, not one per start.
   const auto step = static_cast<float>(settings.max_correspondence_distance);
   FineSettings probe = settings;
-  probe.max_iterations = retry.probe_iterations;
+  probe.max_iterations = options.fine_retry_probe_iterations;
   std::optional<FineResult> best_probe;
   double best_probe_fitness = best.fitness;
   const auto run_probes = [&](const std::vector<Eigen::Matrix4f>& starts, size_t from = 0,
@@ -162,27 +163,28 @@ FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const
       }
     }
   };
-  const auto fits = [&] { return best_probe_fitness >= retry.below_fitness; };
-  const std::vector<Eigen::Matrix4f> starts = ProbeStarts(estimate, cad, step, retry.turn_deg, retry.shift_steps);
+  const auto fits = [&] { return best_probe_fitness >= options.fine_retry_below_fitness; };
+  const std::vector<Eigen::Matrix4f> starts =
+      ProbeStarts(estimate, cad, step, options.fine_retry_turn_deg, options.fine_retry_shift_steps);
   // Each group of starts only when no earlier probe fits (ProbeStarts).
-  const size_t turned_end = kShiftedStarts + (retry.turn_deg > 0 ? kTurnedStarts : 0);
+  const size_t turned_end = kShiftedStarts + (options.fine_retry_turn_deg > 0 ? kTurnedStarts : 0);
   // After each group that leaves the fit poor: the voted translations at the
   // best rotation so far, when that rotation is new.
   std::optional<Eigen::Matrix4f> voted_at;
   const auto vote = [&] {
-    if (fits() || retry.voted_starts <= 0) return;
+    if (fits() || options.fine_retry_voted_starts <= 0) return;
     const Eigen::Matrix4f fit = best_probe ? best_probe->transform : best.fine.transform;
     if (voted_at && voted_at->isApprox(fit)) return;
     voted_at = fit;
-    run_probes(VotedStarts(source, cad, fit, step, tau_cad, retry.voted_starts));
+    run_probes(VotedStarts(source, cad, fit, step, tau_cad, options.fine_retry_voted_starts));
   };
   run_probes(starts, 0, kShiftedStarts);
   vote();
   if (!fits()) run_probes(starts, kShiftedStarts, turned_end), vote();
   if (!fits()) run_probes(starts, turned_end, starts.size()), vote();
   if (!fits() && global_starts) run_probes(global_starts()), vote();
-  if (!fits() && retry.orientation_starts > 0)
-    run_probes(OrientationStarts(source, cad, step, tau_cad, retry.orientation_starts)), vote();
+  if (!fits() && options.fine_retry_orientation_starts > 0)
+    run_probes(OrientationStarts(source, cad, step, tau_cad, options.fine_retry_orientation_starts)), vote();
   if (best_probe) {
     FineResult run = RefineAlignment(*prepared, *cad.fine_target, best_probe->transform, settings);
     ++best.attempts;

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "r3pm/pipeline/cad_library.h"
+#include "r3pm/pipeline/registrar.h"
 #include "r3pm/refine/fine_registration.h"
 
 namespace r3pm {
@@ -15,32 +16,23 @@ struct FineStageResult {
   double fitness = 0;  // of the kept run, on `source`
 };
 
-// RegistrationOptions::fine_retry_*.
-struct RetrySettings {
-  double below_fitness = 0.96;  // <= 0: no retry
-  double turn_deg = 20.0;       // 0: no turned starts
-  int shift_steps = 4;          // shifted starts at 1 .. shift_steps steps
-  int probe_iterations = 10;    // GICP iterations of each probe
-  int voted_starts = 3;         // best-fitting voted translations probed per vote (0: none)
-  int orientation_starts = 3;   // best-fitting face-orientation starts probed (0: none)
-};
-
-// Refines `estimate` (normalized source -> normalized CAD) and, when the result's
-// fitness at `tau_cad` (CAD units) is below retry.below_fitness, probes in turn,
-// each group only while no probe has reached it: six starts shifted by one step
-// (settings.max_correspondence_distance) along the CAD's principal axes; six
-// turned by +-turn_deg about them; six for each further step up to shift_steps;
+// Refines `estimate` (normalized source -> normalized CAD) with options.fine and,
+// when the result's fitness at `tau_cad` (CAD units) is below
+// options.fine_retry_below_fitness, probes in turn, each group only while no
+// probe has reached it (the options' fine_retry_* settings): six starts shifted
+// by one step (fine.max_correspondence_distance) along the CAD's principal axes;
+// six turned by +-turn_deg about them; six for each further step up to shift_steps;
 // then from `global_starts()` (called only then; may be empty): poses that do
-// not depend on the estimate; last, the orientation_starts that fit best of the
+// not depend on the estimate; last, the orientation starts that fit best of the
 // rotations laying the scan's plane faces onto the CAD's (face_orientations.h),
 // each at its voted translation. After each group, while nothing fits, the best
 // fit so far is moved to the translations voted for at its rotation
-// (translation_vote.h) when that rotation is new: the voted_starts that fit best.
+// (translation_vote.h) when that rotation is new: the voted starts that fit best.
 // Each probe runs probe_iterations; the best is refined fully, and
 // whichever result fits best is kept (ties: the first). The scan's KD-tree and
 // covariances are built once for all of these runs.
 FineStageResult RefineWithRetry(const Points& source, const CadModel& cad, const Eigen::Matrix4f& estimate,
-                                const FineSettings& settings, double tau_cad, const RetrySettings& retry,
+                                const RegistrationOptions& options, double tau_cad,
                                 const std::function<std::vector<Eigen::Matrix4f>()>& global_starts = {});
 
 }  // namespace r3pm

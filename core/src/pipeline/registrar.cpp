@@ -121,9 +121,6 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
   watch.Restart();
   const double tau_scan = options.tolerance ? *options.tolerance : 0.01 * cad.bounding_box_diagonal / s;
   if (options.fine.method != FineMethod::kNone) {
-    const RetrySettings retry{options.fine_retry_below_fitness, options.fine_retry_turn_deg,
-                              options.fine_retry_shift_steps, options.fine_retry_probe_iterations,
-                              options.fine_retry_voted_starts, options.fine_retry_orientation_starts};
     // Global starts from the network's local descriptors: computed only if the
     // retry gets that far, from the clouds the network saw.
     const Eigen::Index context_dim = result.coarse.source_context.rows();
@@ -142,7 +139,7 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
       };
     }
     const FineStageResult fine =
-        RefineWithRetry(fine_source.points, cad, estimate, options.fine, tau_scan * s, retry, global_starts);
+        RefineWithRetry(fine_source.points, cad, estimate, options, tau_scan * s, global_starts);
     result.fine = fine.fine;
     result.fine_attempts = fine.attempts;
     estimate = result.fine.transform;
