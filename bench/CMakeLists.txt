@@ -12,7 +12,7 @@ target_link_libraries(r3pm_bench PUBLIC r3pm_core nlohmann_json::nlohmann_json P
 set_source_files_properties(fpfh_ransac.cpp PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds;-Wno-maybe-uninitialized")
 
 add_executable(r3pm-bench main.cpp)
-target_link_libraries(r3pm-bench PRIVATE r3pm_flags r3pm_bench CLI11::CLI11)
+target_link_libraries(r3pm-bench PRIVATE r3pm_flags r3pm_bench r3pm_cli_flags CLI11::CLI11)
 target_compile_definitions(r3pm-bench PRIVATE R3PM_DEFAULT_MODEL="${R3PM_DEFAULT_MODEL}")
 install(TARGETS r3pm-bench RUNTIME DESTINATION bin)
 

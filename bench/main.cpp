@@ -14,6 +14,7 @@
 #include "bench/methods.h"
 #include "bench/p3_manifest.h"
 #include "bench/report.h"
+#include "hypothesis_flags.h"
 #include "r3pm/common/error.h"
 #include "r3pm/common/rigid.h"
 #include "r3pm/io/cloud_io.h"
@@ -133,37 +134,11 @@ int main(int argc, char** argv) {
   app.add_option("--fpfh-iterations", fpfh_iterations, "RANSAC hypotheses of fpfh+gicp")
       ->check(CLI::Range(1, 10'000'000))
       ->capture_default_str();
-  double fine_retry = RegistrationOptions{}.fine_retry_below_fitness;
-  app.add_option("--fine-retry-below", fine_retry, "r3pm+gicp: retry GICP below this fitness (0: never)")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
-  double fine_turn = RegistrationOptions{}.fine_retry_turn_deg;
-  app.add_option("--fine-retry-turn", fine_turn, "r3pm+gicp: degrees the retry turns its starts (0: shifts only)")
-      ->check(CLI::Range(0.0, 90.0))
-      ->capture_default_str();
-  int fine_shifts = RegistrationOptions{}.fine_retry_shift_steps;
-  app.add_option("--fine-retry-shifts", fine_shifts, "r3pm+gicp: steps the retry shifts its starts out to")
-      ->check(CLI::Range(1, 10))
-      ->capture_default_str();
-  int fine_probe_iterations = RegistrationOptions{}.fine_retry_probe_iterations;
-  app.add_option("--fine-retry-probe-iterations", fine_probe_iterations, "r3pm+gicp: GICP iterations of each retry probe")
-      ->check(CLI::Range(1, 1000))
-      ->capture_default_str();
-  int fine_voted_starts = RegistrationOptions{}.fine_retry_voted_starts;
-  app.add_option("--fine-retry-voted", fine_voted_starts,
-                 "r3pm+gicp: starts at the translations voted for at the best fit's rotation (0: none)")
-      ->check(CLI::Range(0, 16))
-      ->capture_default_str();
-  int fine_global_starts = RegistrationOptions{}.fine_retry_global_starts;
-  app.add_option("--fine-retry-global", fine_global_starts,
-                 "r3pm+gicp: global starts from the network's local descriptors, after every local start (0: none)")
-      ->check(CLI::Range(0, 16))
-      ->capture_default_str();
-  int fine_orientation_starts = RegistrationOptions{}.fine_retry_orientation_starts;
-  app.add_option("--fine-retry-orientations", fine_orientation_starts,
-                 "r3pm+gicp: starts laying the scan's plane faces onto the CAD's, last in the retry (0: none)")
-      ->check(CLI::Range(0, 16))
-      ->capture_default_str();
+  cli::HypothesisFlags hypotheses;
+  hypotheses.Add(app);
+  bool wrong_part = false;
+  app.add_flag("--wrong-part", wrong_part,
+               "r3pm methods: also register each scan against the previous pair's part and count rejections");
   bool generated_pose_only = false;
   app.add_flag("--generated-pose-only", generated_pose_only,
                "p1/p1-partial/p2: do not look for the parts' self-symmetries; success is then against the generated "
@@ -191,13 +166,7 @@ int main(int argc, char** argv) {
     settings.r3pm.points = points;
     settings.r3pm.iterations = iterations;
     settings.fpfh.max_iterations = fpfh_iterations;
-    settings.r3pm.fine_retry_below_fitness = fine_retry;
-    settings.r3pm.fine_retry_turn_deg = fine_turn;
-    settings.r3pm.fine_retry_shift_steps = fine_shifts;
-    settings.r3pm.fine_retry_probe_iterations = fine_probe_iterations;
-    settings.r3pm.fine_retry_voted_starts = fine_voted_starts;
-    settings.r3pm.fine_retry_global_starts = fine_global_starts;
-    settings.r3pm.fine_retry_orientation_starts = fine_orientation_starts;
+    settings.r3pm.hypotheses = hypotheses.Resolve();
     ValidateOptions(settings.r3pm);
 
     std::vector<uint64_t> seed_list;
@@ -209,15 +178,24 @@ int main(int argc, char** argv) {
     std::vector<PairScore> scores;
     NetWorkspace workspace;
     const auto bench_start = std::chrono::steady_clock::now();
+    std::optional<PreparedTarget> previous;  // the wrong part of --wrong-part, and its shape
+    std::string previous_shape;
     for (size_t i = 0; i < pairs.size(); ++i) {
       const BenchPair& pair = pairs[i];
-      const PreparedTarget target = PrepareTarget(pair, ordered, loaded.net.get(), settings);
+      PreparedTarget target = PrepareTarget(pair, ordered, loaded.net.get(), settings);
       const TruthFit truth = GroundTruthFit(pair, target.tree);
       for (Method m : ordered) {
         const MethodRun run = RunMethod(m, pair, target, registrar, settings, workspace, PairSeed(0, i));
         scores.push_back(ScorePair(pair, target.tree, truth, run, m));
+        if (wrong_part && previous && previous->cad && previous_shape != pair.shape &&
+            (m == Method::kR3pm || m == Method::kR3pmGicp)) {
+          const MethodRun other = RunMethod(m, pair, *previous, registrar, settings, workspace, PairSeed(0, i));
+          scores.back().wrong_part_verdict = other.error.empty() ? other.verdict : "rejected";
+          scores.back().wrong_part_score = other.verdict_score;
+        }
         if (i == 0 && m == Method::kR3pmGicp && !dump_dir.empty()) DumpPair(dump_dir, pair, run.transform);
       }
+      if (wrong_part) previous = std::move(target), previous_shape = pair.shape;
       const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - bench_start).count();
       if ((i + 1) % 10 == 0 || i + 1 == pairs.size()) {
         const double eta = elapsed / static_cast<double>(i + 1) * static_cast<double>(pairs.size() - i - 1);

@@ -35,8 +35,18 @@ MethodRun RunR3pm(bool refine, const BenchPair& pair, const PreparedTarget& targ
   // own evaluate stage is part of the product's latency, so it stays in the total.
   run.total_ms = r.times.total_ms;
   run.stages = {{"preprocess", r.times.preprocess_ms}, {"coarse", r.times.coarse_ms}};
+  run.stages.push_back({"hypotheses", r.times.hypotheses_ms});
   if (refine) run.stages.push_back({"fine", r.times.fine_ms});
   run.stages.push_back({"evaluate", r.times.evaluate_ms});
+  run.verdict = ToString(r.verdict.status);
+  run.verdict_score = r.verdict.score;
+  run.verdict_margin = r.verdict.margin;
+  run.winner = ToString(r.record.winner);
+  run.scan_share = r.verification.scan_share;
+  run.seen_share = r.verification.visibility ? r.verification.seen_share : -1;
+  run.seen_through = r.verification.visibility ? r.verification.seen_through : -1;
+  run.tolerance_ratio = r.record.verification_tolerance / r.quality.tau;
+  run.hypotheses = r.record.hypotheses;
   return run;
 }
 

@@ -60,6 +60,13 @@ struct MethodRun {
   double total_ms = 0;
   std::vector<StageTime> stages;
   std::string error;  // non-empty: the method threw; scored as a failure at identity
+  // r3pm methods: the verdict ("aligned", "ambiguous", "rejected"), its score
+  // and margin, and the pose source that found the result.
+  std::string verdict, winner;
+  double verdict_score = 0, verdict_margin = 0;
+  // The winner's two sides, and the verification tolerance over the requested one.
+  double scan_share = 0, seen_share = 0, seen_through = 0, tolerance_ratio = 0;
+  int hypotheses = 0;
 };
 
 // `workspace` is reused across pairs, as a server worker reuses its own.

@@ -54,6 +54,14 @@ nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodRepor
                  {"generated_pose_success_rate", m.generated_pose_success_rate},
                  {"time_ms_median", m.time_ms_median},
                  {"time_ms_p90", m.time_ms_p90},
+                 {"time_ms_p95", m.time_ms_p95},
+                 {"verdict_pairs", m.verdict_pairs},
+                 {"aligned_correct", m.aligned_correct},
+                 {"false_accepts_of_aligned", m.false_accepts},
+                 {"ambiguous", m.ambiguous},
+                 {"rejected", m.rejected},
+                 {"wrong_part_pairs", m.wrong_part_pairs},
+                 {"wrong_part_rejected", m.wrong_part_rejected},
                  {"stage_ms", m.stage_ms},
                  {"pairs", m.pairs},
                  {"errors", m.errors}};
@@ -74,6 +82,21 @@ nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodRepor
                         {"generated_pose_success", s.generated_pose_success},
                         {"time_ms", s.time_ms}});
     if (!s.error.empty()) per_pair.back()["error"] = s.error;
+    if (!s.verdict.empty()) {
+      per_pair.back()["verdict"] = s.verdict;
+      per_pair.back()["verdict_score"] = s.verdict_score;
+      per_pair.back()["verdict_margin"] = s.verdict_margin;
+      per_pair.back()["winner"] = s.winner;
+      per_pair.back()["hypotheses"] = s.hypotheses;
+      per_pair.back()["scan_share"] = s.scan_share;
+      per_pair.back()["seen_share"] = s.seen_share;
+      per_pair.back()["seen_through"] = s.seen_through;
+      per_pair.back()["tolerance_ratio"] = s.tolerance_ratio;
+    }
+    if (!s.wrong_part_verdict.empty()) {
+      per_pair.back()["wrong_part_verdict"] = s.wrong_part_verdict;
+      per_pair.back()["wrong_part_score"] = s.wrong_part_score;
+    }
   }
   return j;
 }
@@ -103,6 +126,22 @@ std::string ToMarkdown(const RunInfo& info, const std::vector<MethodReport>& met
        << Fixed(100 * m.success_rate, 1) << " % | " << Fixed(100 * m.generated_pose_success_rate, 1) << " % | "
        << Fixed(100 * m.symmetric_success_rate, 1) << " % | "
        << Fixed(m.time_ms_median, 1) << " / " << Fixed(m.time_ms_p90, 1) << " | " << stages << " |\n";
+  }
+  bool verdicts = false;
+  for (const auto& [name, m] : methods) verdicts = verdicts || m.verdict_pairs > 0;
+  if (verdicts) {
+    md << "\n| method | time ms p95 | aligned and correct | false accepts (of aligned) | ambiguous | rejected | "
+          "wrong part rejected |\n|---|---|---|---|---|---|---|\n";
+    for (const auto& [name, m] : methods) {
+      if (m.verdict_pairs == 0) continue;
+      md << "| " << name << " | " << Fixed(m.time_ms_p95, 1) << " | " << Fixed(100 * m.aligned_correct, 1) << " % | "
+         << Fixed(100 * m.false_accepts, 1) << " % | " << Fixed(100 * m.ambiguous, 1) << " % | "
+         << Fixed(100 * m.rejected, 1) << " % | "
+         << (m.wrong_part_pairs > 0 ? Fixed(100 * m.wrong_part_rejected, 1) + " % (" +
+                                          std::to_string(m.wrong_part_pairs) + ")"
+                                    : std::string("not run"))
+         << " |\n";
+    }
   }
   md << "\nSuccess: RRE < 5° and RTE < 0.05 (unit-sphere units) against the closest valid pose: the generated "
         "one, and those the part's verified self-symmetries make identical (a turned part by its axis). "

@@ -70,6 +70,15 @@ PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, const Trut
   s.time_ms = run.total_ms;
   s.stages = run.stages;
   s.error = run.error;
+  s.verdict = run.verdict;
+  s.winner = run.winner;
+  s.verdict_score = run.verdict_score;
+  s.verdict_margin = run.verdict_margin;
+  s.scan_share = run.scan_share;
+  s.seen_share = run.seen_share;
+  s.seen_through = run.seen_through;
+  s.tolerance_ratio = run.tolerance_ratio;
+  s.hypotheses = run.hypotheses;
 
   const Eigen::Matrix4d& est = run.transform;
   const Eigen::Vector3d centre = pair.centre ? *pair.centre : Centroid(pair.target).cast<double>();
@@ -113,7 +122,19 @@ MethodSummary Summarize(const std::vector<PairScore>& scores, int seeds) {
   std::vector<double> rre, rte, chamfer, fl, ft, rl, rt, time;
   std::map<std::string, std::vector<double>> stages;
   int ok = 0, sym_ok = 0, generated_ok = 0;
+  int aligned = 0, aligned_correct = 0, ambiguous = 0, rejected = 0, wrong_part_rejected = 0;
   for (const auto& s : scores) {
+    if (!s.verdict.empty()) {
+      ++m.verdict_pairs;
+      aligned += s.verdict == "aligned";
+      aligned_correct += s.verdict == "aligned" && s.success;
+      ambiguous += s.verdict == "ambiguous";
+      rejected += s.verdict == "rejected";
+    }
+    if (!s.wrong_part_verdict.empty()) {
+      ++m.wrong_part_pairs;
+      wrong_part_rejected += s.wrong_part_verdict != "aligned";
+    }
     rre.push_back(s.rre);
     rte.push_back(s.rte);
     chamfer.push_back(s.chamfer);
@@ -145,6 +166,16 @@ MethodSummary Summarize(const std::vector<PairScore>& scores, int seeds) {
   m.generated_pose_success_rate = static_cast<double>(generated_ok) / static_cast<double>(scores.size());
   m.time_ms_median = Percentile(time, 50);
   m.time_ms_p90 = Percentile(time, 90);
+  m.time_ms_p95 = Percentile(time, 95);
+  if (m.verdict_pairs > 0) {
+    const auto share = [&](int n) { return static_cast<double>(n) / static_cast<double>(m.verdict_pairs); };
+    m.aligned_correct = share(aligned_correct);
+    m.ambiguous = share(ambiguous);
+    m.rejected = share(rejected);
+    m.false_accepts = aligned > 0 ? static_cast<double>(aligned - aligned_correct) / static_cast<double>(aligned) : 0;
+  }
+  if (m.wrong_part_pairs > 0)
+    m.wrong_part_rejected = static_cast<double>(wrong_part_rejected) / static_cast<double>(m.wrong_part_pairs);
   for (const auto& [stage, v] : stages) m.stage_ms[stage] = Percentile(v, 50);
   return m;
 }

@@ -35,6 +35,12 @@ struct PairScore {
   double time_ms = 0;
   std::vector<StageTime> stages;
   std::string error;
+  // r3pm methods (MethodRun): the verdict, and with --wrong-part the verdict of
+  // the same scan registered against another part's model.
+  std::string verdict, winner, wrong_part_verdict;
+  double verdict_score = 0, verdict_margin = 0, wrong_part_score = 0;
+  double scan_share = 0, seen_share = 0, seen_through = 0, tolerance_ratio = 0;
+  int hypotheses = 0;
 };
 
 // How well the scan fits under its first ground-truth pose, computed once per
@@ -57,8 +63,12 @@ struct MethodSummary {
   std::optional<double> inlier_rmse_loose, inlier_rmse_tight;  // over pairs that have inliers
   int rmse_undefined_loose = 0, rmse_undefined_tight = 0;      // pairs without any inlier
   double success_rate = 0, symmetric_success_rate = 0, generated_pose_success_rate = 0;
-  double time_ms_median = 0, time_ms_p90 = 0;
+  double time_ms_median = 0, time_ms_p90 = 0, time_ms_p95 = 0;
   std::map<std::string, double> stage_ms;  // median per stage
+  // Verdicts, over pairs that have one (r3pm methods): shares of all pairs,
+  // false accepts as a share of the aligned verdicts.
+  int verdict_pairs = 0, wrong_part_pairs = 0;
+  double aligned_correct = 0, false_accepts = 0, ambiguous = 0, rejected = 0, wrong_part_rejected = 0;
 };
 
 // std is over the per-seed means when there are 2+ seeds (the paper's +-), else over pairs.

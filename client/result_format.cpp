@@ -2,6 +2,8 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include <cctype>
+
 #include <cstdio>
 #include <sstream>
 
@@ -80,6 +82,13 @@ std::string FormatResult(const v1::RegistrationResult& r) {
                                   : "undefined (no inliers)")
       << "  chamfer " << Fixed(r.chamfer_distance(), 4) << " " << unit << "  tolerance "
       << Fixed(r.tolerance(), 4) << " " << unit << "  inliers " << r.inlier_count() << "\n";
+  if (r.has_verdict()) {
+    std::string status = v1::VerdictStatus_Name(r.verdict().status());
+    status = status.substr(status.rfind('_') + 1);
+    for (char& c : status) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    out << "verdict " << status << "  score " << Fixed(r.verdict().score(), 3) << "  margin "
+        << Fixed(r.verdict().margin(), 3) << "  (" << r.hypotheses().tried() << " hypotheses)\n";
+  }
   out << "points received " << r.points_received() << ", non-finite dropped "
       << r.non_finite_dropped() << ", used " << r.points_used() << "\n";
   const v1::StageTimes& t = r.stage_times();

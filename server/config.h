@@ -3,11 +3,13 @@
 // R3PM_* environment-variable override, every default usable out of the box.
 
 #include <chrono>
+
 #include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
 
+#include "r3pm/hypotheses/settings.h"
 #include "r3pm/pipeline/units.h"
 
 namespace r3pm::server {
@@ -26,6 +28,8 @@ struct ServerConfig {
   std::optional<LengthUnit> cad_unit;    // unit of CAD files without a units.txt
   int workers = 0;                       // pipeline threads; 0 = one per core
   int threads_per_request = 1;           // thread budget of one registration
+  // Probing time of a registration that does not set its own (HypothesisSettings).
+  double hypothesis_budget_ms = HypothesisSettings{}.budget_ms;
   int max_inflight = 0;                  // 0 = 4 x workers
   uint64_t max_scan_points = 5'000'000;  // per scan
   int max_message_bytes = 8 << 20;       // per gRPC message (64k points are 768 KiB)

@@ -60,6 +60,43 @@ Eigen::Matrix4d TransformFromProto(const v1::Transform& transform, const char* f
   return m;
 }
 
+// The proto's numbering is the core's, shifted past UNSPECIFIED.
+HypothesisSource SourceFromProto(int source, const std::string& field) {
+  if (source < 1 || source > kHypothesisSourceCount)
+    BadOption(field + " has unknown value " + std::to_string(source));
+  return static_cast<HypothesisSource>(source - 1);
+}
+
+v1::HypothesisSource ToProto(HypothesisSource source) {
+  return static_cast<v1::HypothesisSource>(static_cast<int>(source) + 1);
+}
+
+v1::VerdictStatus ToProto(VerdictStatus status) {
+  switch (status) {
+    case VerdictStatus::kAligned: return v1::VERDICT_STATUS_ALIGNED;
+    case VerdictStatus::kAmbiguous: return v1::VERDICT_STATUS_AMBIGUOUS;
+    case VerdictStatus::kRejected: return v1::VERDICT_STATUS_REJECTED;
+  }
+  return v1::VERDICT_STATUS_UNSPECIFIED;
+}
+
+HypothesisSettings HypothesesFromProto(const v1::HypothesisOptions& in, HypothesisSettings settings) {
+  // 0 keeps the server's default; anything else must be a finite number in range (Validate).
+  const auto set = [](double v, const char* field, double& out) {
+    if (!std::isfinite(v)) BadOption(std::string("options.hypotheses.") + field + " is not a finite number");
+    if (v != 0) out = v;
+  };
+  set(in.budget_ms(), "budget_ms", settings.budget_ms);
+  set(in.accept_score(), "accept_score", settings.accept_score);
+  set(in.ambiguity_margin(), "ambiguity_margin", settings.ambiguity_margin);
+  if (in.sources_size() > 0) {
+    settings.sources = SourceBit(HypothesisSource::kNetwork);
+    for (int i = 0; i < in.sources_size(); ++i)
+      settings.sources |= SourceBit(SourceFromProto(in.sources(i), "options.hypotheses.sources[" + std::to_string(i) + "]"));
+  }
+  return settings;
+}
+
 void ToProto(const Eigen::Matrix4d& m, v1::Transform* out) {
   out->clear_matrix();
   for (int r = 0; r < 4; ++r)
@@ -104,9 +141,9 @@ LengthUnit ScanUnit(const v1::ScanHeader& header, const CadModel& cad) {
 }
 
 RegistrationOptions OptionsFromHeader(const v1::ScanHeader& header, const CadModel& cad,
-                                      int threads) {
+                                      const RegistrationOptions& defaults) {
   const v1::RegistrationOptions& in = header.options();
-  RegistrationOptions options;
+  RegistrationOptions options = defaults;
   if (in.iterations() != 0) options.iterations = in.iterations();
   if (in.points() != 0) options.points = in.points();
   if (!std::isfinite(in.tolerance()) || in.tolerance() < 0) {
@@ -120,8 +157,13 @@ RegistrationOptions OptionsFromHeader(const v1::ScanHeader& header, const CadMod
   if (in.has_initial_guess()) {
     options.initial_guess = TransformFromProto(in.initial_guess(), "options.initial_guess");
   }
+  options.hypotheses = HypothesesFromProto(in.hypotheses(), defaults.hypotheses);
+  if (in.has_sensor_position()) {
+    const v1::Vector3& p = in.sensor_position();
+    options.sensor_position = Eigen::Vector3d(p.x(), p.y(), p.z());
+    if (!options.sensor_position->allFinite()) BadOption("options.sensor_position contains NaN or Inf");
+  }
   options.scan_to_cad_scale = UnitScale(ScanUnit(header, cad), cad.unit);
-  options.threads = threads;
   ValidateOptions(options);
   return options;
 }
@@ -144,9 +186,37 @@ void FillResult(const RegistrationResult& result, LengthUnit scan_unit,
   v1::StageTimes* times = out->mutable_stage_times();
   times->set_preprocess_ms(result.times.preprocess_ms);
   times->set_coarse_ms(result.times.coarse_ms);
+  times->set_hypotheses_ms(result.times.hypotheses_ms);
   times->set_fine_ms(result.times.fine_ms);
   times->set_evaluate_ms(result.times.evaluate_ms);
   times->set_pipeline_ms(result.times.total_ms);
+
+  v1::Verdict* verdict = out->mutable_verdict();
+  verdict->set_status(ToProto(result.verdict.status));
+  verdict->set_score(result.verdict.score);
+  verdict->set_margin(result.verdict.margin);
+  verdict->set_scan_share(result.verification.scan_share);
+  verdict->set_seen_share(result.verification.seen_share);
+  verdict->set_seen_through(result.verification.seen_through);
+  verdict->set_visibility(result.verification.visibility);
+  if (result.runner_up) {
+    v1::Alternative* alternative = out->mutable_runner_up();
+    ToProto(result.runner_up->transform, alternative->mutable_transform());
+    alternative->set_score(result.runner_up->verification.score);
+    alternative->set_source(ToProto(result.runner_up->source));
+  }
+  v1::HypothesesRecord* record = out->mutable_hypotheses();
+  record->set_winner(ToProto(result.record.winner));
+  record->set_tried(static_cast<uint32_t>(result.record.hypotheses));
+  record->set_budget_spent(result.record.budget_spent);
+  record->set_verification_tolerance(result.record.verification_tolerance);
+  record->set_scan_noise(result.record.scan_noise);
+  for (const SourceRecord& source : result.record.sources) {
+    v1::SourceTime* time = record->add_sources();
+    time->set_source(ToProto(source.source));
+    time->set_hypotheses(static_cast<uint32_t>(source.hypotheses));
+    time->set_ms(source.ms);
+  }
 }
 
 }  // namespace r3pm::server

@@ -18,8 +18,9 @@ LengthUnit ScanUnit(const v1::ScanHeader& header, const CadModel& cad);
 
 // The options a header asks for, the server's defaults where it leaves a field at 0.
 // Throws r3pm::Error / RequestError (INVALID_ARGUMENT) naming the bad field.
+// `defaults`: the server's own for what the header leaves unset (threads, the budget).
 RegistrationOptions OptionsFromHeader(const v1::ScanHeader& header, const CadModel& cad,
-                                      int threads);
+                                      const RegistrationOptions& defaults);
 
 // Writes everything a RegistrationResult carries (not request_id, model_version,
 // scan_index, receive/queue/total times: the service knows those).

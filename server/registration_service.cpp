@@ -2,6 +2,7 @@
 
 #include <grpcpp/grpcpp.h>
 #include <algorithm>
+#include <cctype>
 #include <unistd.h>
 
 #include "r3pm/common/stopwatch.h"
@@ -31,6 +32,20 @@ void CheckStillWanted(grpc::CallbackServerContext* context, const char* stage) {
     throw Error(ErrorCode::kCancelled,
                 std::string("the client cancelled the request at the ") + stage + " stage");
   }
+}
+
+// "VERDICT_STATUS_ALIGNED" -> "aligned": the log's words are the CLI's.
+std::string VerdictName(v1::VerdictStatus status) {
+  std::string name = v1::VerdictStatus_Name(status);
+  name = name.substr(name.rfind('_') + 1);
+  for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return name;
+}
+
+// HYPOTHESIS_SOURCE_PLANE_FACES -> "plane-faces".
+std::string SourceName(v1::HypothesisSource source) {
+  const int index = static_cast<int>(source) - 1;
+  return index >= 0 && index < kHypothesisSourceCount ? ToString(static_cast<HypothesisSource>(index)) : "unknown";
 }
 
 // "ipv4:10.1.2.3:40112" -> "ipv4:10.1.2.3": one machine's connections count together.
@@ -181,13 +196,20 @@ void RegistrationServiceImpl::AssignRequestId(v1::ScanHeader& header) {
                         std::to_string(next_request_number_.fetch_add(1)));
 }
 
+RegistrationOptions RegistrationServiceImpl::DefaultOptions() const {
+  RegistrationOptions options;
+  options.threads = config_.threads_per_request;
+  options.hypotheses.budget_ms = config_.hypothesis_budget_ms;
+  return options;
+}
+
 void RegistrationServiceImpl::CheckHeader(const v1::ScanHeader& header) const {
   if (header.cad_id().empty()) {
     throw RequestError(grpc::StatusCode::INVALID_ARGUMENT, "header.cad_id is empty");
   }
   const auto loaded = assets();
   const CadModel& cad = loaded->cad_library.Get(header.cad_id());
-  OptionsFromHeader(header, cad, config_.threads_per_request);
+  OptionsFromHeader(header, cad, DefaultOptions());
 }
 
 grpc::Status RegistrationServiceImpl::Process(ScanJob& job, grpc::CallbackServerContext* context,
@@ -198,8 +220,12 @@ grpc::Status RegistrationServiceImpl::Process(ScanJob& job, grpc::CallbackServer
     CheckStillWanted(context, "preprocess");
     const auto loaded = assets();
     const CadModel& cad = loaded->cad_library.Get(job.header.cad_id());
-    const RegistrationOptions options =
-        OptionsFromHeader(job.header, cad, config_.threads_per_request);
+    RegistrationOptions options = OptionsFromHeader(job.header, cad, DefaultOptions());
+    // The call's deadline caps the hypotheses' budget (an unset one is far off).
+    const auto to_deadline = context->deadline() - std::chrono::system_clock::now();
+    if (to_deadline < std::chrono::hours(1))
+      options.deadline = std::chrono::steady_clock::now() +
+                         std::chrono::duration_cast<std::chrono::steady_clock::duration>(to_deadline);
     const StageHook hook = [context](Stage stage) { CheckStillWanted(context, ToString(stage)); };
     const RegistrationResult result =
         loaded->registrar->Register(job.cloud, cad, options, &workspace, hook);
@@ -218,6 +244,7 @@ grpc::Status RegistrationServiceImpl::Process(ScanJob& job, grpc::CallbackServer
     // between workers do not matter for an estimate.
     mean_process_ms_.store(0.95 * mean_process_ms_.load() + 0.05 * result.times.total_ms);
     metrics_.ObserveFitness(result.cad_id, result.quality.fitness);
+    metrics_.ObserveVerdict(ToString(result.verdict.status), ToString(result.record.winner), result.record.hypotheses);
     return grpc::Status::OK;
   } catch (...) {
     return StatusFromException(std::current_exception());
@@ -246,7 +273,14 @@ void RegistrationServiceImpl::Record(const char* method, const grpc::Status& sta
   line.status = code;
   line.message = status.error_message();
   line.latency_ms = latency_ms;
-  if (status.ok() && result) line.fitness = result->fitness();
+  if (status.ok() && result) {
+    line.fitness = result->fitness();
+    if (result->has_verdict()) {
+      line.verdict = VerdictName(result->verdict().status());
+      line.verdict_score = result->verdict().score();
+      line.winner = SourceName(result->hypotheses().winner());
+    }
+  }
   LogRequest(line);
 }
 

@@ -91,6 +91,8 @@ class RegistrationServiceImpl final : public v1::Registration::CallbackService {
   uint64_t max_scan_points() const { return config_.max_scan_points; }
   WorkerPool& pool() { return pool_; }
   // Rejects a header early (unknown cad_id, bad options), before its points arrive.
+  // What a request gets where its header sets nothing: the server's configuration.
+  RegistrationOptions DefaultOptions() const;
   void CheckHeader(const v1::ScanHeader& header) const;
   // Runs the pipeline for `job` on a worker and fills `out`. Never throws.
   grpc::Status Process(ScanJob& job, grpc::CallbackServerContext* context, NetWorkspace& workspace,

@@ -146,6 +146,11 @@ void LogRequest(const RequestLogLine& line) {
                  {"cad_id", line.cad_id}, {"points", line.points},
                  {"status", line.status}, {"latency_ms", line.latency_ms}};
   if (line.fitness >= 0) fields["fitness"] = line.fitness;
+  if (!line.verdict.empty()) {
+    fields["verdict"] = line.verdict;
+    fields["verdict_score"] = line.verdict_score;
+    fields["winner"] = line.winner;
+  }
   if (!line.peer.empty()) fields["peer"] = line.peer;
   if (!line.message.empty()) fields["error"] = line.message;
   if (line.suppressed > 0) fields["similar_lines_left_out"] = line.suppressed;

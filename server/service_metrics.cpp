@@ -22,6 +22,7 @@ const prometheus::Histogram::BucketBoundaries kLatencyBuckets = {
 const prometheus::Histogram::BucketBoundaries kPointBuckets = {100, 1e3, 5e3, 1e4, 5e4,
                                                                1e5, 5e5, 1e6, 5e6, 1e7};
 // Fitness is a share; the interesting part is near 1.
+const prometheus::Histogram::BucketBoundaries kHypothesisBuckets = {1, 2, 4, 8, 16, 32, 64};
 const prometheus::Histogram::BucketBoundaries kFitnessBuckets = {0.1, 0.2, 0.3, 0.4,  0.5,  0.6,
                                                                  0.7, 0.8, 0.9, 0.95, 0.99, 1.0};
 
@@ -41,6 +42,9 @@ struct ServiceMetrics::Families {
   prometheus::Family<prometheus::Counter>& auth_failures;
   prometheus::Gauge& cad_models;
   prometheus::Family<prometheus::Gauge>& model_info;
+  prometheus::Family<prometheus::Counter>& verdicts;
+  prometheus::Family<prometheus::Counter>& winners;
+  prometheus::Family<prometheus::Histogram>& hypotheses;
 };
 
 ServiceMetrics::ServiceMetrics(const std::string& address)
@@ -55,7 +59,7 @@ ServiceMetrics::ServiceMetrics(const std::string& address)
       BuildHistogram()
           .Name("r3pm_stage_duration_seconds")
           .Help("Time spent in each stage of a registration (receive, queue, preprocess, "
-                "coarse, fine, evaluate)")
+                "coarse, hypotheses, fine, evaluate)")
           .Register(registry),
       BuildHistogram().Name("r3pm_scan_points").Help("Points received per scan").Register(registry),
       BuildHistogram()
@@ -88,6 +92,18 @@ ServiceMetrics::ServiceMetrics(const std::string& address)
       BuildGauge()
           .Name("r3pm_model_info")
           .Help("The network weights in use (value 1), by version and checksum")
+          .Register(registry),
+      BuildCounter()
+          .Name("r3pm_verdicts_total")
+          .Help("Registrations by verdict (aligned, ambiguous, rejected)")
+          .Register(registry),
+      BuildCounter()
+          .Name("r3pm_hypothesis_wins_total")
+          .Help("Registrations by the pose source whose start led to the result")
+          .Register(registry),
+      BuildHistogram()
+          .Name("r3pm_hypotheses_per_request")
+          .Help("Pose hypotheses probed per registration")
           .Register(registry),
   });
   if (address.empty()) return;
@@ -127,12 +143,19 @@ void ServiceMetrics::ObserveStage(const char* stage, double milliseconds) {
 void ServiceMetrics::ObserveStages(const StageTimes& times) {
   ObserveStage("preprocess", times.preprocess_ms);
   ObserveStage("coarse", times.coarse_ms);
+  ObserveStage("hypotheses", times.hypotheses_ms);
   ObserveStage("fine", times.fine_ms);
   ObserveStage("evaluate", times.evaluate_ms);
 }
 
 void ServiceMetrics::ObserveFitness(const std::string& cad_id, double fitness) {
   families_->fitness.Add({{"cad_id", cad_id}}, kFitnessBuckets).Observe(fitness);
+}
+
+void ServiceMetrics::ObserveVerdict(const char* verdict, const char* winner, int hypotheses) {
+  families_->verdicts.Add({{"verdict", verdict}}).Increment();
+  families_->winners.Add({{"source", winner}}).Increment();
+  families_->hypotheses.Add({}, kHypothesisBuckets).Observe(hypotheses);
 }
 
 void ServiceMetrics::AddInflight(double delta) {

@@ -34,6 +34,8 @@ class ServiceMetrics {
   void ObserveStage(const char* stage, double milliseconds);
   void ObserveStages(const StageTimes& times);
   void ObserveFitness(const std::string& cad_id, double fitness);
+  // A finished registration's verdict, the source that found it and the starts probed.
+  void ObserveVerdict(const char* verdict, const char* winner, int hypotheses);
   void AddInflight(double delta);
   void AddOpenCalls(double delta);
   void CountAuthFailure(const std::string& method);

@@ -16,5 +16,6 @@ inline constexpr std::array<int, 4> kPointCounts = {256, 512, 1024, 2048};
 void RegisterNetworkBenchmarks(MicroWorld& world, PeakRecord& peak);
 // gicp, cad_library_load, registrar.
 void RegisterPipelineBenchmarks(MicroWorld& world);
+void RegisterHypothesesBenchmarks(MicroWorld& world);
 
 }  // namespace r3pm::micro

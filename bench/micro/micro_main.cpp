@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
     r3pm::micro::PeakRecord peak;
     r3pm::micro::RegisterNetworkBenchmarks(world, peak);
     r3pm::micro::RegisterPipelineBenchmarks(world);
+    r3pm::micro::RegisterHypothesesBenchmarks(world);
     benchmark::RunSpecifiedBenchmarks();
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";

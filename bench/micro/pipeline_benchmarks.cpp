@@ -60,7 +60,7 @@ void TranslationVote(benchmark::State& state, MicroWorld& world) {
   const Points moved = (in.coarse.topLeftCorner<3, 3>() * in.fine_source).colwise() + in.coarse.topRightCorner<3, 1>();
   TranslationVoteOptions options;
   options.cell = 0.5 * FineSettings{}.max_correspondence_distance;
-  options.max_peaks = 2 * RegistrationOptions{}.fine_retry_voted_starts;
+  options.max_peaks = 6;  // twice the translation-votes source's starts
   size_t peaks = 0;
   for (auto _ : state) {
     const std::vector<TranslationPeak> found = VoteTranslations(moved, in.cad->fine_points, options);
@@ -130,6 +130,7 @@ void RegistrarRegister(benchmark::State& state, MicroWorld& world) {
         registrar.Register(world.scan(), *in.cad, options, &workspace);
     sum.preprocess_ms += result.times.preprocess_ms;
     sum.coarse_ms += result.times.coarse_ms;
+    sum.hypotheses_ms += result.times.hypotheses_ms;
     sum.fine_ms += result.times.fine_ms;
     sum.evaluate_ms += result.times.evaluate_ms;
     benchmark::DoNotOptimize(result.transform.data());
@@ -137,6 +138,7 @@ void RegistrarRegister(benchmark::State& state, MicroWorld& world) {
   const auto average = benchmark::Counter::kAvgIterations;
   state.counters["preprocess_ms"] = benchmark::Counter(sum.preprocess_ms, average);
   state.counters["coarse_ms"] = benchmark::Counter(sum.coarse_ms, average);
+  state.counters["hypotheses_ms"] = benchmark::Counter(sum.hypotheses_ms, average);
   state.counters["fine_ms"] = benchmark::Counter(sum.fine_ms, average);
   state.counters["evaluate_ms"] = benchmark::Counter(sum.evaluate_ms, average);
 }

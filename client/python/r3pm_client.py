@@ -6,7 +6,9 @@
     result = client.register("flange", r3pm_client.read_points("scan.ply"))
 
 `result` is an r3pm.v1.RegistrationResult message: result.transform.matrix (16 numbers,
-row-major, scan -> CAD frame), result.fitness, result.inlier_rmse, ...
+row-major, scan -> CAD frame), result.fitness, result.inlier_rmse, ...; and whether to
+trust it: r3pm_client.verdict(result) -> {"status": "aligned"|"ambiguous"|"rejected",
+"score": .., "margin": ..}.
 
 Needs Debian's python3-grpcio and python3-protobuf, and the stubs generated from
 proto/ (see README.md). Run as a script for a command line:
@@ -64,6 +66,17 @@ def _read_file(path, what):
         raise ValueError(f"cannot read the {what} '{path}': {error.strerror}") from None
 
 
+_VERDICTS = {pb.VERDICT_STATUS_ALIGNED: "aligned", pb.VERDICT_STATUS_AMBIGUOUS: "ambiguous",
+             pb.VERDICT_STATUS_REJECTED: "rejected"}
+
+
+def verdict(result):
+    """The verdict of a RegistrationResult as the CLI's JSON gives it; status
+    "unknown" when the server sent none (an older server)."""
+    v = result.verdict
+    return {"status": _VERDICTS.get(v.status, "unknown"), "score": v.score, "margin": v.margin}
+
+
 def retry_pushback_s(error):
     """The pause in seconds a RESOURCE_EXHAUSTED answer asks for (its
     grpc-retry-pushback-ms trailer), or None."""
@@ -109,7 +122,8 @@ class Client:
                  **options):
         """Registers one scan, `xyz` a sequence of (x, y, z). `options`: fields of
         r3pm.v1.RegistrationOptions (iterations, points, tolerance, refine,
-        coarse_method, seed). A server at its in-flight limit answers
+        coarse_method, seed, hypotheses=pb.HypothesisOptions(budget_ms=..),
+        sensor_position=pb.Vector3(..)). A server at its in-flight limit answers
         RESOURCE_EXHAUSTED with a retry pushback; the call is then sent again after
         that pause, up to `overload_retries` times."""
         header = pb.ScanHeader(cad_id=cad_id, request_id=request_id, unit=unit,
@@ -203,6 +217,7 @@ def main(argv=None):
     reg.add_argument("--iterations", type=int, default=0)
     reg.add_argument("--points", type=int, default=0)
     reg.add_argument("--request-id", default="")
+    reg.add_argument("--budget-ms", type=float, default=None, help="time for probing pose hypotheses")
     reg.add_argument("scan")
     commands.add_parser("list", help="list the CAD models")
     commands.add_parser("info", help="show the server's model and build")
@@ -223,9 +238,12 @@ def main(argv=None):
         return 2
     try:
         if args.command == "register":
+            options = {}
+            if args.budget_ms is not None:
+                options["hypotheses"] = pb.HypothesisOptions(budget_ms=args.budget_ms)
             reply = client.register(args.cad, read_points(args.scan), request_id=args.request_id,
                                     seed=args.seed, iterations=args.iterations,
-                                    points=args.points)
+                                    points=args.points, **options)
         elif args.command == "list":
             reply = client.list_cad_models()
         else:
@@ -233,7 +251,13 @@ def main(argv=None):
     except grpc.RpcError as error:
         print(f"error: {error.code().name}: {error.details()}", file=sys.stderr)
         return 1
-    print(_to_json(reply) if args.json else reply)
+    if args.json:
+        print(_to_json(reply))
+    else:
+        print(reply)
+        if args.command == "register":
+            v = verdict(reply)
+            print(f"verdict: {v['status']} (score {v['score']:.3f}, margin {v['margin']:.3f})")
     return 0
 
 

@@ -1,7 +1,12 @@
+# Flags shared by every tool that registers (r3pm register, r3pm-bench).
+add_library(r3pm_cli_flags STATIC flags/hypothesis_flags.cpp)
+target_include_directories(r3pm_cli_flags PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/flags)
+target_link_libraries(r3pm_cli_flags PRIVATE r3pm_flags PUBLIC r3pm_core CLI11::CLI11)
+
 file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(_srcs)
   add_executable(r3pm ${_srcs})
-  target_link_libraries(r3pm PRIVATE r3pm_flags r3pm_core CLI11::CLI11 nlohmann_json::nlohmann_json)
+  target_link_libraries(r3pm PRIVATE r3pm_flags r3pm_core r3pm_cli_flags CLI11::CLI11 nlohmann_json::nlohmann_json)
   target_compile_definitions(r3pm PRIVATE
     R3PM_VERSION="${PROJECT_VERSION}"
     R3PM_DEFAULT_MODEL="${R3PM_DEFAULT_MODEL}"

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "hypothesis_flags.h"
 #include "r3pm/common/error.h"
 #include "r3pm/common/rigid.h"
 #include "r3pm/common/stopwatch.h"
@@ -26,16 +27,32 @@ struct RegisterArgs {
   int iterations = 5, threads = 1;
   long points = 512, fine_points = 1024;
   double tolerance = 0;
-  double fine_retry_below = RegistrationOptions{}.fine_retry_below_fitness;
-  double fine_retry_turn = RegistrationOptions{}.fine_retry_turn_deg;
-  int fine_retry_shifts = RegistrationOptions{}.fine_retry_shift_steps;
-  int fine_retry_probe_iterations = RegistrationOptions{}.fine_retry_probe_iterations;
-  int fine_retry_voted = RegistrationOptions{}.fine_retry_voted_starts;
-  int fine_retry_global = RegistrationOptions{}.fine_retry_global_starts;
-  int fine_retry_orientations = RegistrationOptions{}.fine_retry_orientation_starts;
+  std::string sensor;  // "x,y,z" in scan units
+  HypothesisFlags hypotheses;
   uint64_t seed = 0;
   bool json = false;
 };
+
+Eigen::Vector3d ParseVector3(const std::string& text, const std::string& flag) {
+  Eigen::Vector3d v;
+  std::stringstream in(text);
+  std::string item;
+  int n = 0;
+  while (std::getline(in, item, ',')) {
+    if (n == 3) break;
+    try {
+      size_t used = 0;
+      v(n) = std::stod(item, &used);
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw Error(ErrorCode::kInvalidArgument, flag + ": '" + item + "' is not a number");
+    }
+    ++n;
+  }
+  if (n != 3 || std::getline(in, item))
+    throw Error(ErrorCode::kInvalidArgument, flag + " needs three comma-separated numbers, got '" + text + "'");
+  return v;
+}
 
 nlohmann::json MatrixJson(const Eigen::Matrix4d& m) {
   nlohmann::json rows = nlohmann::json::array();
@@ -61,13 +78,30 @@ nlohmann::json ResultJson(const RegisterArgs& args, const RegistrationResult& r,
   j["non_finite_dropped"] = r.non_finite_dropped;
   j["points_used"] = r.points_used;
   j["coarse"] = {{"method", args.coarse}, {"iterations", r.coarse.iterations.size()}};
-  j["refine"] = {{"method", args.refine},
-                {"converged", r.fine.converged},
-                {"iterations", r.fine.iterations},
-                {"attempts", r.fine_attempts}};
+  j["refine"] = {{"method", args.refine}, {"converged", r.fine.converged}, {"iterations", r.fine.iterations}};
+  j["verdict"] = {{"status", ToString(r.verdict.status)},
+                  {"score", r.verdict.score},
+                  {"margin", r.verdict.margin},
+                  {"scan_share", r.verification.scan_share},
+                  {"seen_share", r.verification.visibility ? nlohmann::json(r.verification.seen_share) : nlohmann::json()},
+                  {"seen_through", r.verification.visibility ? nlohmann::json(r.verification.seen_through) : nlohmann::json()}};
+  j["runner_up"] = r.runner_up ? nlohmann::json{{"transform", MatrixJson(r.runner_up->transform)},
+                                                {"score", r.runner_up->verification.score},
+                                                {"source", ToString(r.runner_up->source)}}
+                               : nlohmann::json();
+  nlohmann::json sources = nlohmann::json::array();
+  for (const SourceRecord& source : r.record.sources)
+    sources.push_back({{"source", ToString(source.source)}, {"hypotheses", source.hypotheses}, {"ms", source.ms}});
+  j["hypotheses"] = {{"winner", ToString(r.record.winner)},
+                     {"tried", r.record.hypotheses},
+                     {"budget_spent", r.record.budget_spent},
+                     {"verification_tolerance", r.record.verification_tolerance},
+                     {"scan_noise", r.record.scan_noise},
+                     {"sources", sources}};
   j["times_ms"] = {{"load", load_ms},
                    {"preprocess", r.times.preprocess_ms},
                    {"coarse", r.times.coarse_ms},
+                   {"hypotheses", r.times.hypotheses_ms},
                    {"fine", r.times.fine_ms},
                    {"evaluate", r.times.evaluate_ms},
                    {"total", r.times.total_ms}};
@@ -88,12 +122,15 @@ void PrintText(const RegistrationResult& r, const std::string& model_version) {
   if (r.quality.inlier_rmse) out << *r.quality.inlier_rmse << "\n";
   else out << "undefined (no inliers)\n";
   out << "chamfer      " << r.quality.chamfer << "\n";
+  out << "verdict      " << ToString(r.verdict.status) << "  (score " << r.verdict.score << ", margin "
+      << r.verdict.margin << "; found by " << ToString(r.record.winner) << ", " << r.record.hypotheses
+      << " hypotheses)\n";
   out << "tolerance    " << r.quality.tau << "\n";
   out << "points       received " << r.points_received << ", non-finite dropped " << r.non_finite_dropped
       << ", used " << r.points_used << "\n";
   out << std::setprecision(2);
   out << "times_ms     preprocess " << r.times.preprocess_ms << ", coarse " << r.times.coarse_ms
-      << ", fine " << r.times.fine_ms << ", evaluate " << r.times.evaluate_ms << ", total "
+      << ", hypotheses " << r.times.hypotheses_ms << ", fine " << r.times.fine_ms << ", evaluate " << r.times.evaluate_ms << ", total "
       << r.times.total_ms << "\n";
   out << "model        " << model_version << "\n";
   std::cout << out.str();
@@ -108,13 +145,8 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
   options.points = args.points;
   options.fine_points = args.fine_points;
   options.seed = args.seed;
-  options.fine_retry_below_fitness = args.fine_retry_below;
-  options.fine_retry_turn_deg = args.fine_retry_turn;
-  options.fine_retry_shift_steps = args.fine_retry_shifts;
-  options.fine_retry_probe_iterations = args.fine_retry_probe_iterations;
-  options.fine_retry_voted_starts = args.fine_retry_voted;
-  options.fine_retry_global_starts = args.fine_retry_global;
-  options.fine_retry_orientation_starts = args.fine_retry_orientations;
+  options.hypotheses = args.hypotheses.Resolve();
+  if (!args.sensor.empty()) options.sensor_position = ParseVector3(args.sensor, "--sensor");
   options.threads = args.threads;
   if (args.tolerance > 0) options.tolerance = args.tolerance;
   else if (args.tolerance < 0) throw Error(ErrorCode::kInvalidArgument, "--tolerance must be positive");
@@ -171,27 +203,9 @@ Command AddRegisterCommand(CLI::App& app) {
   sub->add_option("--fine-points", args->fine_points, "Scan points entering GICP/ICP")->capture_default_str();
   sub->add_option("--tolerance", args->tolerance,
                   "Inlier distance tau in scan units (default: 1% of the CAD bounding-box diagonal)");
-  sub->add_option("--fine-retry-below", args->fine_retry_below,
-                  "Retry GICP from shifted starts when its fitness is below this (0: never)")
-      ->capture_default_str();
-  sub->add_option("--fine-retry-turn", args->fine_retry_turn,
-                  "Degrees the retry also turns its starts about the CAD's principal axes (0: shifts only)")
-      ->capture_default_str();
-  sub->add_option("--fine-retry-shifts", args->fine_retry_shifts,
-                  "Steps (of the correspondence distance) the retry shifts its starts out to, last (1-10)")
-      ->capture_default_str();
-  sub->add_option("--fine-retry-probe-iterations", args->fine_retry_probe_iterations,
-                  "GICP iterations of each retry probe (more: slower, converges from further)")
-      ->capture_default_str();
-  sub->add_option("--fine-retry-voted", args->fine_retry_voted,
-                  "Starts at the translations voted for at the best fit's rotation (0-16; 0: none)")
-      ->capture_default_str();
-  sub->add_option("--fine-retry-global", args->fine_retry_global,
-                  "Global starts from the network's local descriptors, after every local start (0-16; 0: none)")
-      ->capture_default_str();
-  sub->add_option("--fine-retry-orientations", args->fine_retry_orientations,
-                  "Starts that lay the scan's plane faces onto the CAD's, the retry's last resort (0-16; 0: none)")
-      ->capture_default_str();
+  args->hypotheses.Add(*sub);
+  sub->add_option("--sensor", args->sensor,
+                  "Sensor position x,y,z in the scan's frame and units (default: the frame's origin)");
   sub->add_option("--seed", args->seed, "Subsampling seed")->capture_default_str();
   sub->add_option("--threads", args->threads, "Threads for this registration")->capture_default_str();
   sub->add_option("--scan-unit", args->scan_unit, "Unit of the scan: mm | cm | m | inch (default: the CAD's)");

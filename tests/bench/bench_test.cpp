@@ -279,11 +279,11 @@ TEST(BenchMethods, EveryMethodRegistersAnEasyPairAndFailuresAreScored) {
   EXPECT_THROW(MethodFromString("ransac"), Error);
 }
 
-TEST(BenchMethods, FitnessRetryRescuesAP2ScanWhoseFirstFitIsWrongYetFitsWell) {
+TEST(BenchMethods, HypothesesRescueAP2ScanWhoseFirstFitIsWrongYetFitsWell) {
   // part-2000009#1 of `--protocol p2 --data generated:2000000:100`: its first fit
-  // lays about 95 % of the scan within tau while 37 deg off on some CPUs, so only
-  // a threshold above that retries it. What is asserted holds on every target:
-  // with the retry the pair is solved; without it, it is not solved better.
+  // lays about 95 % of the scan within tau while 37 deg off on some CPUs. What
+  // is asserted holds on every target: with every pose source the pair is
+  // solved and not rejected; with the network's estimate alone, it is not solved better.
   ShapePool pool{ShapePoolSettings{}};
   pool.AddGeneratedParts(2'000'000, 10);
   // 45 deg and the parts' symmetries as valid poses, as the bench.
@@ -293,20 +293,26 @@ TEST(BenchMethods, FitnessRetryRescuesAP2ScanWhoseFirstFitIsWrongYetFitsWell) {
   const LoadedModel model = LoadModelOrDefault(R3PM_DEFAULT_MODEL, true);
   const Registrar registrar(model.net);
   MethodSettings settings;
+  settings.r3pm.hypotheses.budget_ms = 60000;  // the same on every machine
   const PreparedTarget target = PrepareTarget(pair, {Method::kR3pmGicp}, model.net.get(), settings);
   const TruthFit truth = GroundTruthFit(pair, target.tree);
   NetWorkspace workspace;
-  const auto score = [&](double below_fitness) {
-    settings.r3pm.fine_retry_below_fitness = below_fitness;
+  const auto score = [&](uint32_t sources, std::string* verdict = nullptr) {
+    settings.r3pm.hypotheses.sources = sources;
     const MethodRun run =
         RunMethod(Method::kR3pmGicp, pair, target, registrar, settings, workspace, PairSeed(0, 9));
     EXPECT_TRUE(run.error.empty()) << run.error;
+    if (verdict) *verdict = run.verdict;
     return ScorePair(pair, target.tree, truth, run, Method::kR3pmGicp);
   };
-  const PairScore by_default = score(RegistrationOptions{}.fine_retry_below_fitness);
-  EXPECT_TRUE(by_default.success) << "RRE " << by_default.rre << " RTE " << by_default.rte;
-  const PairScore without_retry = score(0.0);
-  EXPECT_GE(without_retry.rre, by_default.rre - 1.0) << "the retry made this pair worse";
+  std::string verdict;
+  const PairScore every_source = score(kAllHypothesisSources, &verdict);
+  EXPECT_TRUE(every_source.success) << "RRE " << every_source.rre << " RTE " << every_source.rte;
+  // A one-sided scan of a near-symmetric part may also fit another placement:
+  // aligned or ambiguous, never rejected.
+  EXPECT_NE(verdict, "rejected");
+  const PairScore network_only = score(SourceBit(HypothesisSource::kNetwork));
+  EXPECT_GE(network_only.rre, every_source.rre - 1.0) << "more sources made this pair worse";
 }
 
 // --- P3 manifests -------------------------------------------------------------

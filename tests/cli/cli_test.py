@@ -56,9 +56,17 @@ def case_register_json():
     check_rigid(out["transform"])
     assert out["points_received"] > 1000 and out["non_finite_dropped"] == 0
     assert out["points_used"] == 512
-    for stage in ["preprocess", "coarse", "fine", "evaluate", "total"]:
+    for stage in ["preprocess", "coarse", "hypotheses", "fine", "evaluate", "total"]:
         assert out["times_ms"][stage] >= 0
     assert 0 <= out["fitness"] <= 1
+    # The sample is a scan of this part: aligned, with a margin over any other placement.
+    verdict = out["verdict"]
+    assert verdict["status"] == "aligned", verdict
+    assert 0 <= verdict["margin"] <= verdict["score"] <= 1, verdict
+    record = out["hypotheses"]
+    assert record["tried"] >= 1 and record["sources"][0]["source"] == "network", record
+    assert record["winner"] in [s["source"] for s in record["sources"]], record
+    assert record["verification_tolerance"] >= out["tolerance"], record
 
 
 def case_refine_from_guess():
@@ -94,18 +102,14 @@ def case_bad_input():
         assert "magic" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", SCAN, "--iterations", "0", ok=False)
         assert "iterations" in p.stderr, p.stderr
-        p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-turn", "95", ok=False)
-        assert "fine_retry_turn_deg must be in [0, 90], got 95" in p.stderr, p.stderr
-        p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-shifts", "0", ok=False)
-        assert "fine_retry_shift_steps must be in [1, 10], got 0" in p.stderr, p.stderr
-        p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-probe-iterations", "0", ok=False)
-        assert "fine_retry_probe_iterations must be in [1, 1000], got 0" in p.stderr, p.stderr
-        p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-voted", "17", ok=False)
-        assert "fine_retry_voted_starts must be in [0, 16], got 17" in p.stderr, p.stderr
-        p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-global", "17", ok=False)
-        assert "fine_retry_global_starts must be in [0, 16], got 17" in p.stderr, p.stderr
-        p = run("register", "--cad", CAD, "--scan", SCAN, "--fine-retry-orientations", "17", ok=False)
-        assert "fine_retry_orientation_starts must be in [0, 16], got 17" in p.stderr, p.stderr
+        p = run("register", "--cad", CAD, "--scan", SCAN, "--budget-ms", "-1", ok=False)
+        assert "--budget-ms" in p.stderr, p.stderr
+        p = run("register", "--cad", CAD, "--scan", SCAN, "--hypotheses", "network,magic", ok=False)
+        assert "unknown hypothesis source 'magic'" in p.stderr, p.stderr
+        p = run("register", "--cad", CAD, "--scan", SCAN, "--sensor", "1,2", ok=False)
+        assert "--sensor needs three comma-separated numbers" in p.stderr, p.stderr
+        p = run("register", "--cad", CAD, "--scan", SCAN, "--sensor", "1,x,2", ok=False)
+        assert "'x' is not a number" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", os.path.join(d, "missing.ply"), ok=False)
         assert "missing.ply" in p.stderr, p.stderr
         p = run("register", "--cad", CAD, "--scan", SCAN, "--model", os.path.join(d, "none.r3w"), ok=False)

@@ -50,6 +50,15 @@ POINTS = [(0.0, 0.0, 0.0)] * 30
 OVERLOADED = FakeError(grpc.StatusCode.RESOURCE_EXHAUSTED, (("grpc-retry-pushback-ms", "80"),))
 
 
+class Verdict(unittest.TestCase):
+    def test_names_the_status_as_the_cli_does(self):
+        pb = r3pm_client.pb
+        result = pb.RegistrationResult(verdict=pb.Verdict(status=pb.VERDICT_STATUS_AMBIGUOUS, score=0.9,
+                                                          margin=0.01))
+        self.assertEqual(r3pm_client.verdict(result), {"status": "ambiguous", "score": 0.9, "margin": 0.01})
+        self.assertEqual(r3pm_client.verdict(pb.RegistrationResult())["status"], "unknown")
+
+
 class Pushback(unittest.TestCase):
     def test_reads_the_trailer(self):
         self.assertEqual(r3pm_client.retry_pushback_s(OVERLOADED), 0.08)

@@ -30,7 +30,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   r3pm::v1::ScanHeader header;
   if (!header.ParseFromArray(data, static_cast<int>(size))) return 0;
   try {
-    const r3pm::RegistrationOptions options = r3pm::server::OptionsFromHeader(header, Cube(), 1);
+    const r3pm::RegistrationOptions options = r3pm::server::OptionsFromHeader(header, Cube(), r3pm::RegistrationOptions{});
     r3pm::ValidateOptions(options);
   } catch (const r3pm::server::RequestError&) {
   } catch (const r3pm::Error&) {

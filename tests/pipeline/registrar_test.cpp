@@ -184,7 +184,13 @@ TEST_F(RegistrarTest, StageHookCanAbandonTheRequest) {
     if (s == Stage::kFine) throw Error(ErrorCode::kDeadlineExceeded, "deadline passed before fine");
   };
   EXPECT_THROW(registrar.Register(ScanOf(Eigen::Matrix4d::Identity(), 100), *cad_, options, nullptr, hook), Error);
-  EXPECT_EQ(seen, (std::vector<Stage>{Stage::kPreprocess, Stage::kCoarse, Stage::kFine}));
+  // The hypotheses stage calls the hook before each of its probes: once at least.
+  ASSERT_GE(seen.size(), 4u);
+  EXPECT_EQ(seen[0], Stage::kPreprocess);
+  EXPECT_EQ(seen[1], Stage::kCoarse);
+  EXPECT_EQ(seen[2], Stage::kHypotheses);
+  EXPECT_EQ(seen.back(), Stage::kFine);
+  for (size_t i = 2; i + 1 < seen.size(); ++i) EXPECT_EQ(seen[i], Stage::kHypotheses) << i;
 }
 
 TEST_F(RegistrarTest, AFailureInsideAStageIsReportedAsTheServicesOwnNotAsBadInput) {

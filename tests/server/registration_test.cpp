@@ -41,6 +41,12 @@ void ExpectSameAsOffline(const v1::RegistrationResult& served, const Registratio
   EXPECT_EQ(served.points_used(), static_cast<uint64_t>(offline.points_used));
   EXPECT_EQ(served.non_finite_dropped(), static_cast<uint64_t>(offline.non_finite_dropped));
   EXPECT_EQ(served.cad_id(), offline.cad_id);
+  // The verdict and the record of the search travel too.
+  EXPECT_EQ(served.verdict().status(), static_cast<int>(offline.verdict.status) + 1);
+  EXPECT_DOUBLE_EQ(served.verdict().score(), offline.verdict.score);
+  EXPECT_DOUBLE_EQ(served.verdict().margin(), offline.verdict.margin);
+  EXPECT_EQ(served.hypotheses().tried(), static_cast<uint32_t>(offline.record.hypotheses));
+  EXPECT_EQ(served.hypotheses().winner(), static_cast<int>(offline.record.winner) + 1);
 }
 
 // A result printed as proto3 JSON by a client, back into the message.
@@ -62,6 +68,17 @@ v1::RegistrationResult FromClientJson(const std::string& text) {
   result.set_cad_id(json.at("cad_id").get<std::string>());
   result.set_request_id(json.at("request_id").get<std::string>());
   result.set_model_version(json.at("model_version").get<std::string>());
+  const auto& verdict = json.at("verdict");
+  v1::VerdictStatus status;
+  if (!v1::VerdictStatus_Parse(verdict.at("status").get<std::string>(), &status)) status = v1::VERDICT_STATUS_UNSPECIFIED;
+  result.mutable_verdict()->set_status(status);
+  result.mutable_verdict()->set_score(verdict.at("score").get<double>());
+  result.mutable_verdict()->set_margin(verdict.at("margin").get<double>());
+  const auto& record = json.at("hypotheses");
+  v1::HypothesisSource winner;
+  if (!v1::HypothesisSource_Parse(record.at("winner").get<std::string>(), &winner)) winner = v1::HYPOTHESIS_SOURCE_UNSPECIFIED;
+  result.mutable_hypotheses()->set_winner(winner);
+  result.mutable_hypotheses()->set_tried(record.at("tried").get<uint32_t>());
   return result;
 }
 

@@ -100,6 +100,8 @@ server::ServerConfig TestConfig() {
   config.model_given = true;
   config.cad_dir = World().cad_dir;
   config.workers = kTestWorkers;
+  // A budget no test machine runs out of: served results equal offline ones.
+  config.hypothesis_budget_ms = 60000;
   config.max_inflight = kTestMaxInflight;
   config.max_scan_points = kTestMaxScanPoints;
   config.max_message_bytes = kTestMaxMessageBytes;
@@ -136,6 +138,7 @@ RegistrationResult OfflineResult(const PointCloud& scan, const std::string& cad_
   RegistrationOptions options;
   options.seed = seed;
   options.threads = TestConfig().threads_per_request;
+  options.hypotheses.budget_ms = TestConfig().hypothesis_budget_ms;
   NetWorkspace workspace;
   return World().registrar->Register(scan, World().library.Get(cad_id), options, &workspace);
 }

@@ -60,6 +60,43 @@ Points Normalized(const Similarity& normalization, const Points& points) {
   return normalization.Apply(points);
 }
 
+// The median distance from a point to its nearest other point, over up to 256
+// evenly strided points.
+float MedianNeighbourSpacing(const Points& points) {
+  if (points.cols() < 2) return 0;
+  const KdTree tree(points);
+  const Eigen::Index stride = std::max<Eigen::Index>(1, points.cols() / 256);
+  std::vector<float> spacing;
+  for (Eigen::Index i = 0; i < points.cols(); i += stride)
+    spacing.push_back(std::sqrt(tree.KNearest(points.col(i), 2).back().squared_distance));
+  std::nth_element(spacing.begin(), spacing.begin() + spacing.size() / 2, spacing.end());
+  return spacing[spacing.size() / 2];
+}
+
+// Each point's normal from the plane through its 16 nearest neighbours (sign arbitrary).
+Normals FittedNormals(const Points& points) {
+  constexpr int kNeighbours = 16;
+  Normals normals(3, points.cols());
+  if (points.cols() < kNeighbours) {
+    normals.setZero();
+    return normals;
+  }
+  const KdTree tree(points);
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const std::vector<Neighbor> near = tree.KNearest(points.col(i), kNeighbours);
+    Eigen::Vector3f mean = Eigen::Vector3f::Zero();
+    for (const Neighbor& n : near) mean += points.col(n.index);
+    mean /= static_cast<float>(near.size());
+    Eigen::Matrix3f covariance = Eigen::Matrix3f::Zero();
+    for (const Neighbor& n : near) {
+      const Eigen::Vector3f d = points.col(n.index) - mean;
+      covariance += d * d.transpose();
+    }
+    normals.col(i) = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(covariance).eigenvectors().col(0);
+  }
+  return normals;
+}
+
 // `from_mesh`: `fine` is a sample of a mesh, with its facets' normals.
 std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const PointCloud& evaluation,
                                       const PointCloud& network, const PointCloud& fine, bool from_mesh,
@@ -76,6 +113,9 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   model->fine_points = Normalized(model->normalization, fine.points);
   // Built whatever the default method is: each request may ask for GICP or ICP.
   model->fine_target = FineTarget::Build(model->fine_points, settings.fine);
+  model->fine_spacing = MedianNeighbourSpacing(model->fine_points);
+  model->fine_normals_oriented = from_mesh && fine.has_normals();
+  model->fine_normals = model->fine_normals_oriented ? fine.normals : FittedNormals(model->fine_points);
   model->fine_centroid = model->fine_points.rowwise().mean();
   const Points centred = model->fine_points.colwise() - model->fine_centroid;
   model->principal_axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(centred * centred.transpose()).eigenvectors();

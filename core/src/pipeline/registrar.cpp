@@ -2,12 +2,10 @@
 
 #include <Eigen/SVD>
 
-#include "fine_retry.h"
 #include "r3pm/common/error.h"
 #include "r3pm/common/rigid.h"
 #include "r3pm/common/stopwatch.h"
 #include "r3pm/geometry/preprocess.h"
-#include "r3pm/net/context_hypotheses.h"
 #include "r3pm/pipeline/scan_geometry.h"
 
 namespace r3pm {
@@ -17,6 +15,10 @@ namespace {
 constexpr uint64_t kNetworkSalt = 0x6e6574;
 constexpr uint64_t kFineSalt = 0x66696e;
 constexpr uint64_t kEvaluationSalt = 0x65766c;
+constexpr uint64_t kVerificationSalt = 0x766572;
+// Scan points the verification score uses: enough for the scan's depth image
+// to cover what it saw without holes at the CAD sample's resolution.
+constexpr Eigen::Index kVerificationPoints = 4096;
 
 Eigen::Matrix4d ScaleMatrix(double s) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
@@ -120,6 +122,8 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
     const PointCloud network_source = SubsampleForNetwork(normalized, options.points, options.seed ^ kNetworkSalt);
     const PointCloud fine_source =
         Subsample(normalized, options.fine_points, SubsampleMethod::kRandom, options.seed ^ kFineSalt);
+    const PointCloud verification_source =
+        Subsample(normalized, kVerificationPoints, SubsampleMethod::kRandom, options.seed ^ kVerificationSalt);
     const PointCloud evaluation_source =
         Subsample(valid, options.evaluation_points, SubsampleMethod::kRandom, options.seed ^ kEvaluationSalt);
     result.points_used = options.coarse == CoarseMethod::kR3pm ? network_source.size() : fine_source.size();
@@ -137,42 +141,49 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
     }
     result.times.coarse_ms = watch.ElapsedMs();
 
-    // 4. Fine: GICP (or ICP) from the coarse estimate.
-    enter(Stage::kFine);
+    // 4. Hypotheses -> verification: starts from every pose source, probed by
+    // short GICP runs and scored; the best refined fully (hypotheses/search.h).
+    enter(Stage::kHypotheses);
     watch.Restart();
-    if (options.fine.method != FineMethod::kNone) {
-      // Global starts from the network's local descriptors: computed only if the
-      // retry gets that far, from the clouds the network saw.
-      const Eigen::Index context_dim = result.coarse.source_context.rows();
-      std::function<std::vector<Eigen::Matrix4f>()> global_starts;
-      if (options.fine_retry_global_starts > 0 && context_dim > 0 && cad.network_features.rows() >= context_dim) {
-        global_starts = [&] {
-          ContextHypothesisOptions h;
-          h.max_hypotheses = options.fine_retry_global_starts;
-          h.seed = options.seed;
-          std::vector<Eigen::Matrix4f> starts;
-          for (const PoseHypothesis& p :
-               ContextHypotheses(network_source.points, result.coarse.source_context, cad.network_points,
-                                 cad.network_features.bottomRows(context_dim), h))
-            starts.push_back(p.transform);
-          return starts;
-        };
-      }
-      const FineStageResult fine =
-          RefineWithRetry(fine_source.points, cad, estimate, options, tau_scan * s, global_starts,
-                          [&] { enter(Stage::kFine); });
-      result.fine = fine.fine;
-      result.fine_attempts = fine.attempts;
-      estimate = result.fine.transform;
-    } else {
-      result.fine.transform = estimate;
+    SearchInput search{.scan = fine_source.points, .verification_scan = verification_source.points, .cad = cad};
+    search.estimate = estimate;
+    const Eigen::Vector3d sensor = options.sensor_position.value_or(Eigen::Vector3d::Zero());
+    search.sensor = TransformPoint(pre, sensor).cast<float>();
+    search.tau = tau_scan * s * cad.normalization.scale;
+    if (result.coarse.source_context.rows() > 0) {
+      search.network_source = &network_source.points;
+      search.source_context = &result.coarse.source_context;
     }
-    result.times.fine_ms = watch.ElapsedMs();
+    search.seed = options.seed;
+    search.deadline = options.deadline;
+    const SearchResult found = SearchHypotheses(search, options.fine, options.hypotheses, [&](SearchPhase phase) {
+      enter(phase == SearchPhase::kProbing ? Stage::kHypotheses : Stage::kFine);
+    });
+    result.fine = found.best.fine;
+    estimate = result.fine.transform;
+    result.verdict = found.verdict;
+    result.verification = found.best.score;
+    result.record.winner = found.best.source;
+    result.record.hypotheses = found.hypotheses;
+    result.record.sources = found.sources;
+    result.record.budget_spent = found.budget_spent;
+    const double to_scan_units = 1.0 / (cad.normalization.scale * s);
+    result.record.verification_tolerance = found.tau * to_scan_units;
+    result.record.scan_noise = found.noise.sigma * to_scan_units;
+    result.times.hypotheses_ms = found.probe_ms;
+    result.times.fine_ms = found.refine_ms;
 
     // 5. Back to the scan's units: scan -> CAD (CAD units) is N^-1 * estimate * pre;
     // dividing by s expresses the CAD frame in scan units.
-    const Eigen::Matrix4d to_cad = SimilarityMatrix(cad.normalization.Inverse()) * estimate.cast<double>() * pre;
-    result.transform = ProjectToRigid(ScaleMatrix(1.0 / s) * to_cad);
+    const auto to_scan_frame = [&](const Eigen::Matrix4f& pose) {
+      const Eigen::Matrix4d to_cad = SimilarityMatrix(cad.normalization.Inverse()) * pose.cast<double>() * pre;
+      return ProjectToRigid(ScaleMatrix(1.0 / s) * to_cad);
+    };
+    result.transform = to_scan_frame(estimate);
+    if (found.runner_up)
+      result.runner_up = RegistrationResult::Alternative{.transform = to_scan_frame(found.runner_up->fine.transform),
+                                                         .verification = found.runner_up->score,
+                                                         .source = found.runner_up->source};
 
     // 6. Evaluate in CAD units against the dense CAD cloud; report in scan units.
     enter(Stage::kEvaluate);

@@ -23,6 +23,7 @@ const char* ToString(Stage stage) {
   switch (stage) {
     case Stage::kPreprocess: return "preprocess";
     case Stage::kCoarse: return "coarse";
+    case Stage::kHypotheses: return "hypotheses";
     case Stage::kFine: return "fine";
     case Stage::kEvaluate: return "evaluate";
   }
@@ -61,20 +62,8 @@ void ValidateOptions(const RegistrationOptions& o) {
           "fine max_correspondence_distance must be positive");
   Require(o.fine.max_iterations >= 1 && o.fine.max_iterations <= 1000,
           "fine max_iterations must be in [1, 1000]");
-  Require(o.fine_retry_below_fitness >= 0 && o.fine_retry_below_fitness <= 1,
-          "fine_retry_below_fitness must be in [0, 1], got " + std::to_string(o.fine_retry_below_fitness));
-  Require(o.fine_retry_turn_deg >= 0 && o.fine_retry_turn_deg <= 90,
-          "fine_retry_turn_deg must be in [0, 90], got " + std::to_string(o.fine_retry_turn_deg));
-  Require(o.fine_retry_shift_steps >= 1 && o.fine_retry_shift_steps <= 10,
-          "fine_retry_shift_steps must be in [1, 10], got " + std::to_string(o.fine_retry_shift_steps));
-  Require(o.fine_retry_probe_iterations >= 1 && o.fine_retry_probe_iterations <= 1000,
-          "fine_retry_probe_iterations must be in [1, 1000], got " + std::to_string(o.fine_retry_probe_iterations));
-  Require(o.fine_retry_voted_starts >= 0 && o.fine_retry_voted_starts <= 16,
-          "fine_retry_voted_starts must be in [0, 16], got " + std::to_string(o.fine_retry_voted_starts));
-  Require(o.fine_retry_global_starts >= 0 && o.fine_retry_global_starts <= 16,
-          "fine_retry_global_starts must be in [0, 16], got " + std::to_string(o.fine_retry_global_starts));
-  Require(o.fine_retry_orientation_starts >= 0 && o.fine_retry_orientation_starts <= 16,
-          "fine_retry_orientation_starts must be in [0, 16], got " + std::to_string(o.fine_retry_orientation_starts));
+  o.hypotheses.Validate();
+  if (o.sensor_position) Require(o.sensor_position->allFinite(), "sensor_position has non-finite entries");
   if (o.initial_guess) {
     const Eigen::Matrix4d& g = *o.initial_guess;
     Require(g.allFinite(), "initial_guess has non-finite entries");

@@ -50,7 +50,12 @@ struct CadModel {
   Points chamfer_points;           // CAD units: evaluation_points thinned to settings.evaluation_points
   Points network_points;           // normalized
   Eigen::MatrixXf network_features;  // D x M, phi(network_points); empty without a network
-  Points fine_points;              // normalized
+  Points fine_points;              // normalized; also the verification's sample of the whole surface
+  float fine_spacing = 0;          // normalized: median distance between neighbours of fine_points
+  // Unit normals of fine_points: the mesh's facet normals (pointing out), or
+  // fitted to 16 neighbours for a cloud (sign arbitrary: fine_normals_oriented false).
+  Normals fine_normals;
+  bool fine_normals_oriented = false;
   std::shared_ptr<const FineTarget> fine_target;
   // Centroid and principal axes (columns, ascending moments) of fine_points: the
   // directions the fine stage's retry shifts and turns its starts along.

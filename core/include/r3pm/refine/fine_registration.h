@@ -51,7 +51,7 @@ class FineTarget {
 };
 
 // What depends only on the scan (its cloud, KD-tree and, for GICP, covariances),
-// built once per request and shared by every run of its fitness retry, so a
+// built once per request and shared by every probe of the hypotheses stage, so a
 // probe pays for the iterations alone.
 class FineSource {
  public:

@@ -1,0 +1,269 @@
+#include "r3pm/hypotheses/search.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+
+#include "r3pm/common/rigid.h"
+#include "r3pm/common/stopwatch.h"
+#include "r3pm/hypotheses/sources.h"
+#include "r3pm/pipeline/cad_library.h"
+
+namespace r3pm {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// The order sources run in: the estimate and its end-for-end flips first (the
+// verdict's first chance to stop), the one-step shifts (a scan on the wrong
+// face of a thin wall), then the sources that do not need the estimate, then
+// local starts again around whatever they found.
+constexpr HypothesisSource kSchedule[] = {
+    HypothesisSource::kNetwork,          HypothesisSource::kSymmetricFlips, HypothesisSource::kLocalShifts,
+    HypothesisSource::kDescriptorConsensus, HypothesisSource::kPlaneFaces,  HypothesisSource::kTranslationVotes,
+    HypothesisSource::kSymmetricFlips,   HypothesisSource::kLocalTurns,     HypothesisSource::kLocalShifts,
+    HypothesisSource::kFarShifts,
+};
+
+// Two placements differ when they are further apart than this (after the
+// part's symmetries): a pose this far off is not a refinement of the other.
+constexpr double kDistinctDeg = 10.0;
+// Probe scores this close count as equal when choosing which of two probes of
+// one placement to refine.
+constexpr double kSameScore = 0.02;
+// An anchored source is asked again only when the best pose moved by more than this.
+constexpr double kMovedDeg = 2.0;
+
+double AngleDeg(const Eigen::Matrix3f& r) {
+  const double c = std::clamp((static_cast<double>(r.trace()) - 1.0) / 2.0, -1.0, 1.0);
+  return std::acos(c) * 180.0 / std::numbers::pi;
+}
+
+Eigen::Matrix4f Inverse(const Eigen::Matrix4f& t) { return InverseRigid(t.cast<double>()).cast<float>(); }
+
+// Best first; ties keep the order they were found in.
+std::vector<size_t> ByScore(const std::vector<Candidate>& candidates) {
+  std::vector<size_t> order(candidates.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return candidates[a].score.score > candidates[b].score.score; });
+  return order;
+}
+
+// The highest-scoring candidate that is not the same placement as `winner`.
+const Candidate* RunnerUp(const std::vector<Candidate>& candidates, const std::vector<size_t>& order,
+                          const Candidate& winner, const CadModel& cad, double distinct_translation) {
+  for (const size_t i : order)
+    if (!SamePlacement(candidates[i].fine.transform, winner.fine.transform, cad, kDistinctDeg, distinct_translation))
+      return &candidates[i];
+  return nullptr;
+}
+
+Verdict Judge(const Candidate& best, const Candidate* runner_up, const HypothesisSettings& settings) {
+  Verdict verdict;
+  verdict.score = best.score.score;
+  verdict.margin = best.score.score - (runner_up ? runner_up->score.score : 0.0);
+  if (verdict.score < settings.accept_score) verdict.status = VerdictStatus::kRejected;
+  else if (verdict.margin < settings.ambiguity_margin) verdict.status = VerdictStatus::kAmbiguous;
+  else verdict.status = VerdictStatus::kAligned;
+  return verdict;
+}
+
+// Of the poses the part's verified symmetries make the same placement as
+// `pose`, the one nearest `estimate` (the caller's guess, or the network's):
+// a symmetric part's answer stays where the caller expects it.
+Eigen::Matrix4f NearestEquivalent(const Eigen::Matrix4f& pose, const Eigen::Matrix4f& estimate, const CadModel& cad) {
+  const Eigen::Matrix4d n = SimilarityMatrix(cad.normalization);
+  const Eigen::Matrix4d n_inverse = SimilarityMatrix(cad.normalization.Inverse());
+  const auto off_deg = [&](const Eigen::Matrix4f& p) {
+    return AngleDeg(p.topLeftCorner<3, 3>() * estimate.topLeftCorner<3, 3>().transpose());
+  };
+  Eigen::Matrix4f nearest = pose;
+  double nearest_deg = off_deg(pose);
+  // A turned part's turns about its axis are left alone: its verified
+  // symmetry allows a few percent of surface (bolt holes) to differ.
+  const auto consider = [&](const Eigen::Matrix4f& equivalent) {
+    const double deg = off_deg(equivalent);
+    if (deg < nearest_deg - 1e-6) nearest = equivalent, nearest_deg = deg;
+  };
+  consider(pose);
+  for (const Eigen::Matrix4d& s : cad.symmetry.transforms)
+    consider((InverseRigid(n * s * n_inverse) * pose.cast<double>()).cast<float>());
+  return nearest;
+}
+
+}  // namespace
+
+const char* ToString(VerdictStatus status) {
+  switch (status) {
+    case VerdictStatus::kAligned: return "aligned";
+    case VerdictStatus::kAmbiguous: return "ambiguous";
+    case VerdictStatus::kRejected: return "rejected";
+  }
+  return "?";
+}
+
+bool SamePlacement(const Eigen::Matrix4f& a, const Eigen::Matrix4f& b, const CadModel& cad, double rotation_deg,
+                   double translation) {
+  // d maps the part's placement under a onto that under b (normalized CAD frame).
+  const Eigen::Matrix4d d = (b * Inverse(a)).cast<double>();
+  const Eigen::Matrix4d n = SimilarityMatrix(cad.normalization);
+  const Eigen::Matrix4d n_inverse = SimilarityMatrix(cad.normalization.Inverse());
+  const Eigen::Vector3d centroid = cad.fine_centroid.cast<double>();
+  const std::vector<Eigen::Matrix4d> identity_only{Eigen::Matrix4d::Identity()};
+  const std::vector<Eigen::Matrix4d>& symmetries =
+      cad.symmetry.transforms.empty() ? identity_only : cad.symmetry.transforms;
+  for (const Eigen::Matrix4d& s : symmetries) {
+    // The symmetry in the normalized frame; e is what is left of d after it.
+    const Eigen::Matrix4d e = InverseRigid(n * s * n_inverse) * d;
+    if ((TransformPoint(e, centroid) - centroid).norm() > translation) continue;
+    const Eigen::Matrix3d r = e.topLeftCorner<3, 3>();
+    if (cad.symmetry.revolution_axis) {
+      const Eigen::Vector3d axis = *cad.symmetry.revolution_axis;
+      const double c = std::clamp((r * axis).dot(axis), -1.0, 1.0);
+      if (std::acos(c) * 180.0 / std::numbers::pi <= rotation_deg) return true;
+    } else if (AngleDeg(r.cast<float>()) <= rotation_deg) {
+      return true;
+    }
+  }
+  return false;
+}
+
+SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine, const HypothesisSettings& settings,
+                              const std::function<void(SearchPhase)>& still_wanted) {
+  settings.Validate();
+  const Stopwatch watch;
+  const Clock::time_point start = Clock::now();
+  Clock::time_point probe_until =
+      start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(settings.budget_ms));
+  // Leave at least half the time to the deadline for the final refinement and evaluation.
+  if (input.deadline) probe_until = std::min(probe_until, start + (*input.deadline - start) / 2);
+
+  SearchResult result;
+  const Verifier verifier(input.verification_scan, input.cad, input.sensor, input.tau, settings.probe_points);
+  result.tau = verifier.tau();
+  result.noise = verifier.noise();
+  const float step = static_cast<float>(fine.max_correspondence_distance);
+  const double distinct_translation = step;
+
+  // The fine subset is a random sample: its first columns are one too.
+  const Points probe_scan = input.scan.leftCols(std::min<Eigen::Index>(settings.probe_points, input.scan.cols()));
+  const std::shared_ptr<const FineSource> probe_source = FineSource::Build(probe_scan, fine);
+  FineSettings probe_settings = fine;
+  probe_settings.max_iterations = settings.probe_iterations;
+
+  HypothesisContext context{.scan = input.scan, .cad = input.cad};
+  context.estimate = input.estimate;
+  context.best = input.estimate;
+  context.step = step;
+  context.network_source = input.network_source;
+  context.source_context = input.source_context;
+  context.seed = input.seed;
+  context.fitness = [&](const Eigen::Matrix4f& pose) { return verifier.Score(pose, Verifier::Detail::kProbe).scan_share; };
+
+  std::vector<Candidate> probes;
+  size_t best = 0;
+  std::optional<Eigen::Matrix4f> anchors[kHypothesisSourceCount];
+  const auto out_of_time = [&] { return !probes.empty() && Clock::now() >= probe_until; };
+  const auto settled = [&] {
+    const std::vector<size_t> order = ByScore(probes);
+    const Candidate& winner = probes[order.front()];
+    HypothesisSettings stop = settings;
+    stop.accept_score = std::max(settings.accept_score, settings.stop_score);
+    return Judge(winner, RunnerUp(probes, order, winner, input.cad, distinct_translation), stop).status ==
+           VerdictStatus::kAligned;
+  };
+  bool flips_seen = (settings.sources & SourceBit(HypothesisSource::kSymmetricFlips)) == 0;
+  for (const HypothesisSource kind : kSchedule) {
+    const bool wanted = kind == HypothesisSource::kNetwork || (settings.sources & SourceBit(kind)) != 0;
+    if (!wanted) continue;
+    if (out_of_time()) {
+      result.budget_spent = true;
+      break;
+    }
+    const std::unique_ptr<PoseSource> source = MakePoseSource(kind);
+    std::optional<Eigen::Matrix4f>& anchor = anchors[static_cast<int>(kind)];
+    if (source->anchored() && anchor) {
+      const Eigen::Matrix4f moved = context.best * Inverse(*anchor);
+      if (AngleDeg(moved.topLeftCorner<3, 3>()) < kMovedDeg && moved.topRightCorner<3, 1>().norm() < 0.25f * step)
+        continue;
+    }
+    anchor = context.best;
+    const Stopwatch source_watch;
+    SourceRecord record{.source = kind};
+    for (const Eigen::Matrix4f& pose : source->Propose(context)) {
+      if (out_of_time()) {
+        result.budget_spent = true;
+        break;
+      }
+      if (still_wanted) still_wanted(SearchPhase::kProbing);
+      Candidate probe;
+      // The estimate is the likeliest answer, and it may be further off than a
+      // short probe converges from: its probe runs every iteration.
+      probe.fine = RefineAlignment(*probe_source, *input.cad.fine_target, pose,
+                                   kind == HypothesisSource::kNetwork ? fine : probe_settings);
+      probe.score = verifier.Score(probe.fine.transform, Verifier::Detail::kProbe);
+      probe.source = kind;
+      probes.push_back(probe);
+      ++record.hypotheses;
+      if (probes.back().score.score > probes[best].score.score) best = probes.size() - 1;
+    }
+    record.ms = source_watch.ElapsedMs();
+    result.sources.push_back(record);
+    result.hypotheses += record.hypotheses;
+    context.best = probes[best].fine.transform;
+    if (result.budget_spent) break;
+    flips_seen = flips_seen || kind == HypothesisSource::kSymmetricFlips;
+    if (settings.stop_when_aligned && flips_seen && settled()) break;
+  }
+  result.probe_ms = watch.ElapsedMs();
+
+  // The best distinct probes, refined fully on every fine-stage point and scored in full.
+  const Stopwatch refine_watch;
+  const std::shared_ptr<const FineSource> full_source = FineSource::Build(input.scan, fine);
+  // The estimate's probe is always among them, refined fully: a probe of a
+  // few points may stop short of where the full scan converges.
+  std::vector<Candidate> finalists;
+  std::vector<size_t> found_at;  // each finalist's probe index: earlier wins ties
+  const auto refine = [&](size_t i) {
+    if (still_wanted) still_wanted(SearchPhase::kRefining);
+    Candidate finalist;
+    finalist.fine = RefineAlignment(*full_source, *input.cad.fine_target, probes[i].fine.transform, fine);
+    finalist.fine.iterations += probes[i].fine.iterations;
+    finalist.score = verifier.Score(finalist.fine.transform, Verifier::Detail::kFull);
+    finalist.source = probes[i].source;
+    finalists.push_back(finalist);
+    found_at.push_back(i);
+  };
+  refine(0);
+  for (const size_t i : ByScore(probes)) {
+    if (static_cast<int>(finalists.size()) > settings.finalists) break;
+    const bool repeated = std::any_of(finalists.begin(), finalists.end(), [&](const Candidate& f) {
+      return SamePlacement(f.fine.transform, probes[i].fine.transform, input.cad, kDistinctDeg, distinct_translation);
+    });
+    if (!repeated) refine(i);
+  }
+  // Of finalists of one placement at about the same score, the one found
+  // first (the estimate before its flips): the answer stays where the caller's
+  // guess put it when the part's symmetry cannot tell them apart.
+  size_t winner = ByScore(finalists).front();
+  for (size_t j = 0; j < finalists.size(); ++j)
+    if (found_at[j] < found_at[winner] && finalists[j].score.score >= finalists[winner].score.score - kSameScore &&
+        SamePlacement(finalists[j].fine.transform, finalists[winner].fine.transform, input.cad, kDistinctDeg,
+                      distinct_translation))
+      winner = j;
+  std::swap(finalists[winner], finalists.front());
+  std::swap(found_at[winner], found_at.front());
+  const std::vector<size_t> order = ByScore(finalists);
+  result.best = finalists.front();
+  const Candidate* runner_up = RunnerUp(finalists, order, result.best, input.cad, distinct_translation);
+  if (runner_up) result.runner_up = *runner_up;
+  result.verdict = Judge(result.best, runner_up, settings);
+  result.best.fine.transform = NearestEquivalent(result.best.fine.transform, input.estimate, input.cad);
+  result.refine_ms = refine_watch.ElapsedMs();
+  return result;
+}
+
+}  // namespace r3pm
