@@ -64,12 +64,16 @@ TEST_F(SearchTest, ARightEstimateIsAlignedOnceItsFlipsAreRuledOut) {
   EXPECT_EQ(r.verdict.status, VerdictStatus::kAligned) << r.verdict.score << " margin " << r.verdict.margin;
   EXPECT_LT(RotationOff(r.best.fine.transform, truth_), 2.0);
   EXPECT_EQ(r.best.source, HypothesisSource::kNetwork);
-  // Stopped by the verdict, right after the flips: nothing else ran.
-  ASSERT_EQ(r.sources.size(), 2u);
-  EXPECT_EQ(r.sources[0].source, HypothesisSource::kNetwork);
-  EXPECT_EQ(r.sources[1].source, HypothesisSource::kSymmetricFlips);
+  // Stopped by the verdict right after the flips (the first chance it has):
+  // the estimate, the starts around it, the flips, nothing after.
+  ASSERT_GE(r.sources.size(), 2u);
+  EXPECT_EQ(r.sources.front().source, HypothesisSource::kNetwork);
+  EXPECT_EQ(r.sources.back().source, HypothesisSource::kSymmetricFlips);
+  EXPECT_LE(r.sources.size(), 4u);
   EXPECT_FALSE(r.budget_spent);
-  EXPECT_EQ(r.hypotheses, r.sources[0].hypotheses + r.sources[1].hypotheses);
+  int probed = 0;
+  for (const SourceRecord& source : r.sources) probed += source.hypotheses;
+  EXPECT_EQ(r.hypotheses, probed);
   EXPECT_GE(r.verdict.margin, settings.ambiguity_margin);
 }
 

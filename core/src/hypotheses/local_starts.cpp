@@ -42,9 +42,9 @@ class NetworkEstimate final : public PoseSource {
 };
 
 // Half turns about each principal axis (the end-for-end confusions of a part
-// seen from one side), then quarter turns about the axes of largest and
-// smallest moment (a square plate about its normal, a square bar about its
-// length): the placements a near-symmetric part is confused with. Whichever
+// seen from one side), then quarter turns about the axis of largest moment (a
+// square plate about its normal): the placements a near-symmetric part is
+// confused with. Whichever
 // of them the scan cannot tell from the best pose makes the verdict ambiguous.
 class SymmetricFlips final : public PoseSource {
  public:
@@ -56,9 +56,8 @@ class SymmetricFlips final : public PoseSource {
     // Columns in ascending moments: the half turn about the axis across a long part first.
     for (int axis = 2; axis >= 0; --axis)
       starts.push_back(TurnedAboutCentroid(c.best, c.cad, c.cad.principal_axes.col(axis), half));
-    for (const int axis : {2, 0})
-      for (const float sign : {1.0f, -1.0f})
-        starts.push_back(TurnedAboutCentroid(c.best, c.cad, c.cad.principal_axes.col(axis), sign * half / 2));
+    for (const float sign : {1.0f, -1.0f})
+      starts.push_back(TurnedAboutCentroid(c.best, c.cad, c.cad.principal_axes.col(2), sign * half / 2));
     return starts;
   }
 };

@@ -16,16 +16,27 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// The order sources run in: the estimate and its end-for-end flips first (the
-// verdict's first chance to stop), the one-step shifts (a scan on the wrong
-// face of a thin wall), then the sources that do not need the estimate, then
-// local starts again around whatever they found.
-constexpr HypothesisSource kSchedule[] = {
-    HypothesisSource::kNetwork,          HypothesisSource::kSymmetricFlips, HypothesisSource::kLocalShifts,
-    HypothesisSource::kDescriptorConsensus, HypothesisSource::kPlaneFaces,  HypothesisSource::kTranslationVotes,
-    HypothesisSource::kSymmetricFlips,   HypothesisSource::kLocalTurns,     HypothesisSource::kLocalShifts,
+// The order sources run in after the estimate. When the estimate explains the
+// scan at least in part, around it first: the one-step shifts (a scan on the
+// wrong face of a thin wall) and the translation vote (one that slid along the
+// part), its end-for-end flips (after which the verdict may end the search),
+// the turns, then the sources that do not need the estimate, then local
+// starts again around whatever they found. When it explains little (a scan
+// turned beyond the network's reach), the global sources first.
+constexpr HypothesisSource kNearSchedule[] = {
+    HypothesisSource::kLocalShifts,      HypothesisSource::kTranslationVotes, HypothesisSource::kSymmetricFlips,
+    HypothesisSource::kLocalTurns,       HypothesisSource::kDescriptorConsensus, HypothesisSource::kPlaneFaces,
+    HypothesisSource::kTranslationVotes, HypothesisSource::kSymmetricFlips,   HypothesisSource::kLocalShifts,
     HypothesisSource::kFarShifts,
 };
+constexpr HypothesisSource kFarSchedule[] = {
+    HypothesisSource::kDescriptorConsensus, HypothesisSource::kPlaneFaces,     HypothesisSource::kLocalShifts,
+    HypothesisSource::kTranslationVotes,    HypothesisSource::kSymmetricFlips, HypothesisSource::kLocalTurns,
+    HypothesisSource::kFarShifts,
+};
+// The estimate explains the scan "in part" from this share of the accept score
+// up (docs/TUNING.md, "Hypotheses").
+constexpr double kPlausibleShareOfAccept = 0.35;
 
 // Two placements differ when they are further apart than this (after the
 // part's symmetries): a pose this far off is not a refinement of the other.
@@ -176,7 +187,9 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
            VerdictStatus::kAligned;
   };
   bool flips_seen = (settings.sources & SourceBit(HypothesisSource::kSymmetricFlips)) == 0;
-  for (const HypothesisSource kind : kSchedule) {
+  std::vector<HypothesisSource> schedule{HypothesisSource::kNetwork};
+  for (size_t next = 0; next < schedule.size(); ++next) {
+    const HypothesisSource kind = schedule[next];
     const bool wanted = kind == HypothesisSource::kNetwork || (settings.sources & SourceBit(kind)) != 0;
     if (!wanted) continue;
     if (out_of_time()) {
@@ -214,17 +227,24 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
     result.sources.push_back(record);
     result.hypotheses += record.hypotheses;
     context.best = probes[best].fine.transform;
+    if (kind == HypothesisSource::kNetwork && next == 0) {
+      const bool plausible = probes.front().score.score >= kPlausibleShareOfAccept * settings.accept_score;
+      if (plausible) schedule.insert(schedule.end(), std::begin(kNearSchedule), std::end(kNearSchedule));
+      else schedule.insert(schedule.end(), std::begin(kFarSchedule), std::end(kFarSchedule));
+    }
     if (result.budget_spent) break;
     flips_seen = flips_seen || kind == HypothesisSource::kSymmetricFlips;
     if (settings.stop_when_aligned && flips_seen && settled()) break;
   }
   result.probe_ms = watch.ElapsedMs();
 
-  // The best distinct probes, refined fully on every fine-stage point and scored in full.
+  // The best distinct probes, refined fully on every fine-stage point and
+  // scored in full; only those within reach of the best probe's score, since
+  // a refinement moves a score by a few hundredths, not more.
   const Stopwatch refine_watch;
   const std::shared_ptr<const FineSource> full_source = FineSource::Build(input.scan, fine);
-  // The estimate's probe is always among them, refined fully: a probe of a
-  // few points may stop short of where the full scan converges.
+  const std::vector<size_t> by_probe = ByScore(probes);
+  const double within_reach = probes[by_probe.front()].score.score - 2 * settings.ambiguity_margin - kSameScore;
   std::vector<Candidate> finalists;
   std::vector<size_t> found_at;  // each finalist's probe index: earlier wins ties
   const auto refine = [&](size_t i) {
@@ -237,13 +257,17 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
     finalists.push_back(finalist);
     found_at.push_back(i);
   };
-  refine(0);
-  for (const size_t i : ByScore(probes)) {
-    if (static_cast<int>(finalists.size()) > settings.finalists) break;
+  refine(by_probe.front());
+  // The estimate too when it may tie: a symmetric part's answer then stays
+  // where the estimate put it (below).
+  if (by_probe.front() != 0 && probes[0].score.score >= within_reach) refine(0);
+  int placements = 1;
+  for (const size_t i : by_probe) {
+    if (placements >= settings.finalists || probes[i].score.score < within_reach) break;
     const bool repeated = std::any_of(finalists.begin(), finalists.end(), [&](const Candidate& f) {
       return SamePlacement(f.fine.transform, probes[i].fine.transform, input.cad, kDistinctDeg, distinct_translation);
     });
-    if (!repeated) refine(i);
+    if (!repeated) refine(i), ++placements;
   }
   // Of finalists of one placement at about the same score, the one found
   // first (the estimate before its flips): the answer stays where the caller's
@@ -258,7 +282,10 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   std::swap(found_at[winner], found_at.front());
   const std::vector<size_t> order = ByScore(finalists);
   result.best = finalists.front();
+  // The runner-up among the finalists; else the best different probe, as probed
+  // (out of reach of the winner, so its refinement could not change the verdict).
   const Candidate* runner_up = RunnerUp(finalists, order, result.best, input.cad, distinct_translation);
+  if (!runner_up) runner_up = RunnerUp(probes, by_probe, result.best, input.cad, distinct_translation);
   if (runner_up) result.runner_up = *runner_up;
   result.verdict = Judge(result.best, runner_up, settings);
   result.best.fine.transform = NearestEquivalent(result.best.fine.transform, input.estimate, input.cad);

@@ -36,11 +36,11 @@ constexpr uint32_t SourceBit(HypothesisSource source) { return 1u << static_cast
 inline constexpr uint32_t kAllHypothesisSources = (1u << kHypothesisSourceCount) - 1;
 
 struct HypothesisSettings {
-  double budget_ms = 25;             // probing time of one request; the request's deadline caps it. [0, 60000]
+  double budget_ms = 50;             // probing time of one request; the request's deadline caps it. [0, 60000]
   uint32_t sources = kAllHypothesisSources;  // SourceBit()s of the sources that run (the network's always does)
   Eigen::Index probe_points = 256;   // scan points of a probe's GICP run and score. [32, 4096]
   int probe_iterations = 10;         // GICP iterations of a probe. [1, 100]
-  int finalists = 2;                 // best distinct probes refined fully and scored in full. [1, 8]
+  int finalists = 2;                 // most distinct placements refined fully (those within reach of the best). [1, 8]
   double accept_score = 0.85;        // the verdict is aligned from this score up (with the margin). [0, 1]
   double ambiguity_margin = 0.05;    // lead over a different placement below which it is ambiguous. [0, 1]
   // Probing ends early once the best pose scores this much, with the margin over
