@@ -10,6 +10,7 @@
 
 #include "r3pm/common/error.h"
 #include "r3pm/geometry/kdtree.h"
+#include "r3pm/geometry/neighbourhood.h"
 
 namespace r3pm {
 namespace {
@@ -53,16 +54,8 @@ std::vector<Eigen::Vector3f> PlaneNormals(const Points& points, int neighbours, 
   const KdTree tree(points);
   std::vector<Eigen::Vector3f> normals;
   for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    const std::vector<Neighbor> near = tree.KNearest(points.col(i), neighbours);
-    Eigen::Vector3f mean = Eigen::Vector3f::Zero();
-    for (const Neighbor& n : near) mean += points.col(n.index);
-    mean /= static_cast<float>(near.size());
-    Eigen::Matrix3f covariance = Eigen::Matrix3f::Zero();
-    for (const Neighbor& n : near) {
-      const Eigen::Vector3f d = points.col(n.index) - mean;
-      covariance += d * d.transpose();
-    }
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> eigen(covariance);
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> eigen(
+        NeighbourhoodScatter(points, tree.KNearest(points.col(i), neighbours)));
     const Eigen::Vector3f lambda = eigen.eigenvalues();  // ascending
     if (!(lambda(2) > 0)) continue;
     if (lambda(0) <= static_cast<float>(max_variation) * lambda.sum() && lambda(1) >= kMinPatchSpread * lambda(2))

@@ -75,7 +75,8 @@ const Candidate* RunnerUp(const std::vector<Candidate>& candidates, const std::v
 Verdict Judge(const Candidate& best, const Candidate* runner_up, const HypothesisSettings& settings) {
   Verdict verdict;
   verdict.score = best.score.score;
-  verdict.margin = best.score.score - (runner_up ? runner_up->score.score : 0.0);
+  // Absolute: within the margin the estimate may have ordered the two (below).
+  verdict.margin = std::abs(best.score.score - (runner_up ? runner_up->score.score : 0.0));
   if (verdict.score < settings.accept_score) verdict.status = VerdictStatus::kRejected;
   else if (verdict.margin < settings.ambiguity_margin) verdict.status = VerdictStatus::kAmbiguous;
   else verdict.status = VerdictStatus::kAligned;
@@ -287,7 +288,17 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   const Candidate* runner_up = RunnerUp(finalists, order, result.best, input.cad, distinct_translation);
   if (!runner_up) runner_up = RunnerUp(probes, by_probe, result.best, input.cad, distinct_translation);
   if (runner_up) result.runner_up = *runner_up;
-  result.verdict = Judge(result.best, runner_up, settings);
+  // Two placements the scan cannot tell apart (within the margin): the one
+  // nearer the estimate first. A partial view of a near-symmetric part fits its
+  // flip about as well as the truth; the estimate (the caller's guess, or the
+  // network's) is the evidence left.
+  const auto off_estimate = [&](const Candidate& c) {
+    return AngleDeg(c.fine.transform.topLeftCorner<3, 3>() * input.estimate.topLeftCorner<3, 3>().transpose());
+  };
+  if (result.runner_up && result.runner_up->score.score >= result.best.score.score - settings.ambiguity_margin &&
+      off_estimate(*result.runner_up) < off_estimate(result.best))
+    std::swap(result.best, *result.runner_up);
+  result.verdict = Judge(result.best, result.runner_up ? &*result.runner_up : nullptr, settings);
   result.best.fine.transform = NearestEquivalent(result.best.fine.transform, input.estimate, input.cad);
   result.refine_ms = refine_watch.ElapsedMs();
   return result;

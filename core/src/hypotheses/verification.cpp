@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "r3pm/common/error.h"
+#include "r3pm/geometry/neighbourhood.h"
 #include "r3pm/pipeline/cad_library.h"
 
 namespace r3pm {
@@ -57,15 +58,7 @@ ScanNoise EstimateScanNoise(const Points& scan, int samples, int neighbours) {
   for (Eigen::Index i = 0; i < scan.cols(); i += stride) {
     const std::vector<Neighbor> near = tree.KNearest(scan.col(i), neighbours + 1);
     spacing.push_back(std::sqrt(near[1].squared_distance));
-    Eigen::Vector3f mean = Eigen::Vector3f::Zero();
-    for (const Neighbor& n : near) mean += scan.col(n.index);
-    mean /= static_cast<float>(near.size());
-    Eigen::Matrix3f covariance = Eigen::Matrix3f::Zero();
-    for (const Neighbor& n : near) {
-      const Eigen::Vector3f d = scan.col(n.index) - mean;
-      covariance += d * d.transpose();
-    }
-    covariance /= static_cast<float>(near.size());
+    const Eigen::Matrix3f covariance = NeighbourhoodScatter(scan, near) / static_cast<float>(near.size());
     const float smallest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(covariance, Eigen::EigenvaluesOnly)
                                .eigenvalues()(0);
     sigma.push_back(std::sqrt(std::max(0.0f, smallest)));

@@ -11,6 +11,7 @@
 #include "r3pm/common/error.h"
 #include "r3pm/common/parallel.h"
 #include "r3pm/geometry/preprocess.h"
+#include "r3pm/geometry/neighbourhood.h"
 #include "r3pm/geometry/sampling.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/net/r3pm_net.h"
@@ -83,16 +84,8 @@ Normals FittedNormals(const Points& points) {
   }
   const KdTree tree(points);
   for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    const std::vector<Neighbor> near = tree.KNearest(points.col(i), kNeighbours);
-    Eigen::Vector3f mean = Eigen::Vector3f::Zero();
-    for (const Neighbor& n : near) mean += points.col(n.index);
-    mean /= static_cast<float>(near.size());
-    Eigen::Matrix3f covariance = Eigen::Matrix3f::Zero();
-    for (const Neighbor& n : near) {
-      const Eigen::Vector3f d = points.col(n.index) - mean;
-      covariance += d * d.transpose();
-    }
-    normals.col(i) = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(covariance).eigenvectors().col(0);
+    const Eigen::Matrix3f scatter = NeighbourhoodScatter(points, tree.KNearest(points.col(i), kNeighbours));
+    normals.col(i) = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(scatter).eigenvectors().col(0);
   }
   return normals;
 }
