@@ -22,12 +22,14 @@ from scipy import ndimage
 
 
 def read_meta(base):
-    lines = [l.split() for l in open(base + "-meta.txt").read().splitlines() if l.strip()]
-    factor = float(lines[0][1])
-    k = np.array([float(x) for x in lines[1][1:]]).reshape(3, 3)
+    lines = [l.split() for l in open(base + "-meta.txt").read().splitlines() if l.strip() and not l.startswith("#")]
+    fields = {words[0]: words[1:] for words in lines if words[0] != "object"}
+    factor = float(fields["factor_depth"][0])
+    k = np.array([float(x) for x in fields["intrinsic_matrix"]]).reshape(3, 3)
     poses = {}
-    for words in lines[2:]:
-        poses[int(words[0])] = np.array([float(x) for x in words[1:13]]).reshape(3, 4)
+    for words in lines:
+        if words[0] == "object":
+            poses[int(words[1])] = np.array([float(x) for x in words[2:14]]).reshape(3, 4)
     return factor, k, poses
 
 
