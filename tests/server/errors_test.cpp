@@ -5,7 +5,9 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <future>
+#include <limits>
 #include <thread>
 
 #include "client/scan_upload.h"
@@ -137,6 +139,33 @@ TEST_F(RequestErrors, OutOfRangeOptionsAreInvalidArgumentNamingTheOption) {
   header = Header(World().cad_id);
   header.set_unit(static_cast<v1::LengthUnit>(9));
   ExpectStatus(Register(header, World().scan.points), grpc::StatusCode::INVALID_ARGUMENT, "unit");
+}
+
+TEST_F(RequestErrors, BadHypothesisOptionsAreInvalidArgumentNamingTheField) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const auto expect = [&](const std::function<void(v1::RegistrationOptions&)>& set, const char* field) {
+    v1::ScanHeader header = Header(World().cad_id);
+    set(*header.mutable_options());
+    ExpectStatus(Register(header, World().scan.points), grpc::StatusCode::INVALID_ARGUMENT, field);
+  };
+  expect([](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_budget_ms(-5); }, "budget_ms");
+  expect([](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_budget_ms(1e9); }, "budget_ms");
+  expect([&](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_budget_ms(nan); }, "budget_ms");
+  expect([](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_accept_score(1.5); }, "accept_score");
+  expect([&](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_ambiguity_margin(nan); }, "ambiguity_margin");
+  expect([](v1::RegistrationOptions& o) { o.mutable_hypotheses()->add_sources(static_cast<v1::HypothesisSource>(42)); },
+         "options.hypotheses.sources[0]");
+  expect([&](v1::RegistrationOptions& o) { o.mutable_sensor_position()->set_y(nan); }, "sensor_position");
+  // In range, they are used: the estimate alone probes one start.
+  v1::ScanHeader header = Header(World().cad_id);
+  header.mutable_options()->mutable_hypotheses()->add_sources(v1::HYPOTHESIS_SOURCE_NETWORK);
+  v1::RegistrationResult result;
+  auto stub = NewStub(SharedAddress());
+  grpc::ClientContext context;
+  ASSERT_TRUE(client::RegisterScan(*stub, context, header, World().scan.points, &result, 1000).ok());
+  EXPECT_EQ(result.hypotheses().tried(), 1u);
+  EXPECT_EQ(result.hypotheses().winner(), v1::HYPOTHESIS_SOURCE_NETWORK);
+  EXPECT_NE(result.verdict().status(), v1::VERDICT_STATUS_UNSPECIFIED);
 }
 
 TEST_F(RequestErrors, BadInitialGuessIsInvalidArgument) {
