@@ -50,7 +50,7 @@ r3pm_silence_gcc_avx512_false_positive(
 # Step 4, hypotheses -> verification. It reads the CadModel struct of pipeline/
 # (header only) and is linked into r3pm_pipeline.
 r3pm_core_library(r3pm_hypotheses hypotheses)
-target_link_libraries(r3pm_hypotheses PUBLIC r3pm_common r3pm_geometry r3pm_net r3pm_refine)
+target_link_libraries(r3pm_hypotheses PUBLIC r3pm_common r3pm_geometry r3pm_metrics r3pm_net r3pm_refine)
 
 r3pm_core_library(r3pm_pipeline pipeline)
 target_link_libraries(r3pm_pipeline PUBLIC r3pm_common r3pm_io r3pm_geometry r3pm_metrics r3pm_net r3pm_refine

@@ -9,6 +9,7 @@
 #include "r3pm/common/rigid.h"
 #include "r3pm/common/stopwatch.h"
 #include "r3pm/hypotheses/sources.h"
+#include "r3pm/metrics/metrics.h"
 #include "r3pm/pipeline/cad_library.h"
 
 namespace r3pm {
@@ -47,9 +48,9 @@ constexpr double kSameScore = 0.02;
 // An anchored source is asked again only when the best pose moved by more than this.
 constexpr double kMovedDeg = 2.0;
 
-double AngleDeg(const Eigen::Matrix3f& r) {
-  const double c = std::clamp((static_cast<double>(r.trace()) - 1.0) / 2.0, -1.0, 1.0);
-  return std::acos(c) * 180.0 / std::numbers::pi;
+// Degrees between two rotations (metrics' RRE).
+double DegreesApart(const Eigen::Matrix3f& a, const Eigen::Matrix3f& b) {
+  return RotationErrorDeg(a.cast<double>(), b.cast<double>());
 }
 
 Eigen::Matrix4f Inverse(const Eigen::Matrix4f& t) { return InverseRigid(t.cast<double>()).cast<float>(); }
@@ -90,7 +91,7 @@ Eigen::Matrix4f NearestEquivalent(const Eigen::Matrix4f& pose, const Eigen::Matr
   const Eigen::Matrix4d n = SimilarityMatrix(cad.normalization);
   const Eigen::Matrix4d n_inverse = SimilarityMatrix(cad.normalization.Inverse());
   const auto off_deg = [&](const Eigen::Matrix4f& p) {
-    return AngleDeg(p.topLeftCorner<3, 3>() * estimate.topLeftCorner<3, 3>().transpose());
+    return DegreesApart(p.topLeftCorner<3, 3>(), estimate.topLeftCorner<3, 3>());
   };
   Eigen::Matrix4f nearest = pose;
   double nearest_deg = off_deg(pose);
@@ -136,7 +137,7 @@ bool SamePlacement(const Eigen::Matrix4f& a, const Eigen::Matrix4f& b, const Cad
       const Eigen::Vector3d axis = *cad.symmetry.revolution_axis;
       const double c = std::clamp((r * axis).dot(axis), -1.0, 1.0);
       if (std::acos(c) * 180.0 / std::numbers::pi <= rotation_deg) return true;
-    } else if (AngleDeg(r.cast<float>()) <= rotation_deg) {
+    } else if (RotationErrorDeg(r, Eigen::Matrix3d::Identity()) <= rotation_deg) {
       return true;
     }
   }
@@ -201,7 +202,8 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
     std::optional<Eigen::Matrix4f>& anchor = anchors[static_cast<int>(kind)];
     if (source->anchored() && anchor) {
       const Eigen::Matrix4f moved = context.best * Inverse(*anchor);
-      if (AngleDeg(moved.topLeftCorner<3, 3>()) < kMovedDeg && moved.topRightCorner<3, 1>().norm() < 0.25f * step)
+      const bool turned = DegreesApart(context.best.topLeftCorner<3, 3>(), anchor->topLeftCorner<3, 3>()) >= kMovedDeg;
+      if (!turned && moved.topRightCorner<3, 1>().norm() < 0.25f * step)
         continue;
     }
     anchor = context.best;
@@ -293,7 +295,7 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   // flip about as well as the truth; the estimate (the caller's guess, or the
   // network's) is the evidence left.
   const auto off_estimate = [&](const Candidate& c) {
-    return AngleDeg(c.fine.transform.topLeftCorner<3, 3>() * input.estimate.topLeftCorner<3, 3>().transpose());
+    return DegreesApart(c.fine.transform.topLeftCorner<3, 3>(), input.estimate.topLeftCorner<3, 3>());
   };
   if (result.runner_up && result.runner_up->score.score >= result.best.score.score - settings.ambiguity_margin &&
       off_estimate(*result.runner_up) < off_estimate(result.best))

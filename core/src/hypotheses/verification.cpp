@@ -50,9 +50,14 @@ Points Strided(const Points& points, Eigen::Index count) {
 }  // namespace
 
 ScanNoise EstimateScanNoise(const Points& scan, int samples, int neighbours) {
+  if (scan.cols() <= neighbours) return {};
+  return EstimateScanNoise(KdTree(scan), samples, neighbours);
+}
+
+ScanNoise EstimateScanNoise(const KdTree& tree, int samples, int neighbours) {
   ScanNoise noise;
+  const Points& scan = tree.points();
   if (scan.cols() <= neighbours || samples < 1 || neighbours < 3) return noise;
-  const KdTree tree(scan);
   std::vector<float> sigma, spacing;
   const Eigen::Index stride = std::max<Eigen::Index>(1, scan.cols() / samples);
   for (Eigen::Index i = 0; i < scan.cols(); i += stride) {
@@ -75,7 +80,7 @@ Verifier::Verifier(const Points& scan, const CadModel& cad, const std::optional<
     throw Error(ErrorCode::kInvalidArgument, "Verifier: needs at least 20 finite scan points");
   if (!(requested_tau > 0) || !std::isfinite(requested_tau))
     throw Error(ErrorCode::kInvalidArgument, "Verifier: tolerance must be positive and finite");
-  noise_ = EstimateScanNoise(scan_);
+  noise_ = EstimateScanNoise(scan_tree_);
   const double diagonal = cad.bounding_box_diagonal * cad.normalization.scale;
   tau_ = std::max(requested_tau, std::min(kNoiseSigmas * noise_.sigma, kMaxTauShareOfDiagonal * diagonal));
 

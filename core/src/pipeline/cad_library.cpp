@@ -63,9 +63,9 @@ Points Normalized(const Similarity& normalization, const Points& points) {
 
 // The median distance from a point to its nearest other point, over up to 256
 // evenly strided points.
-float MedianNeighbourSpacing(const Points& points) {
+float MedianNeighbourSpacing(const KdTree& tree) {
+  const Points& points = tree.points();
   if (points.cols() < 2) return 0;
-  const KdTree tree(points);
   const Eigen::Index stride = std::max<Eigen::Index>(1, points.cols() / 256);
   std::vector<float> spacing;
   for (Eigen::Index i = 0; i < points.cols(); i += stride)
@@ -75,14 +75,14 @@ float MedianNeighbourSpacing(const Points& points) {
 }
 
 // Each point's normal from the plane through its 16 nearest neighbours (sign arbitrary).
-Normals FittedNormals(const Points& points) {
+Normals FittedNormals(const KdTree& tree) {
+  const Points& points = tree.points();
   constexpr int kNeighbours = 16;
   Normals normals(3, points.cols());
   if (points.cols() < kNeighbours) {
     normals.setZero();
     return normals;
   }
-  const KdTree tree(points);
   for (Eigen::Index i = 0; i < points.cols(); ++i) {
     const Eigen::Matrix3f scatter = NeighbourhoodScatter(points, tree.KNearest(points.col(i), kNeighbours));
     normals.col(i) = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(scatter).eigenvectors().col(0);
@@ -106,9 +106,10 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   model->fine_points = Normalized(model->normalization, fine.points);
   // Built whatever the default method is: each request may ask for GICP or ICP.
   model->fine_target = FineTarget::Build(model->fine_points, settings.fine);
-  model->fine_spacing = MedianNeighbourSpacing(model->fine_points);
+  const KdTree fine_tree(model->fine_points);
+  model->fine_spacing = MedianNeighbourSpacing(fine_tree);
   model->fine_normals_oriented = from_mesh && fine.has_normals();
-  model->fine_normals = model->fine_normals_oriented ? fine.normals : FittedNormals(model->fine_points);
+  model->fine_normals = model->fine_normals_oriented ? fine.normals : FittedNormals(fine_tree);
   model->fine_centroid = model->fine_points.rowwise().mean();
   const Points centred = model->fine_points.colwise() - model->fine_centroid;
   model->principal_axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(centred * centred.transpose()).eigenvectors();

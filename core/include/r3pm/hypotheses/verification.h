@@ -47,6 +47,8 @@ struct ScanNoise {
 // neighbourhood counts as noise; the median keeps the flat majority). Needs at
 // least neighbours + 1 points; zeros otherwise.
 ScanNoise EstimateScanNoise(const Points& scan, int samples = 128, int neighbours = 12);
+// The same on a tree already built over the scan.
+ScanNoise EstimateScanNoise(const KdTree& scan, int samples = 128, int neighbours = 12);
 
 // Scores poses of one scan against one CAD model. Frames: `scan` and `sensor`
 // in the normalized scan frame, poses map it into the CAD model's normalized
