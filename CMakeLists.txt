@@ -74,9 +74,17 @@ find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
 
 set(R3PM_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
-# Where binaries find the bundled model and CAD library when not installed.
+# The tests read the bundled model and CAD library from the sources.
 set(R3PM_DEFAULT_MODEL "${CMAKE_CURRENT_SOURCE_DIR}/models/r3pm-default.r3w")
 set(R3PM_DEFAULT_CAD_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models/cad")
+# The binaries find them in <prefix>/share/r3pm, installed or in the build tree
+# (core/include/r3pm/io/bundled_data.h), where these links stand in for a copy.
+include(GNUInstallDirs)
+set(R3PM_DATA_INSTALL_DIR ${CMAKE_INSTALL_DATADIR}/r3pm)
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/r3pm)
+file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/models ${CMAKE_BINARY_DIR}/share/r3pm/models SYMBOLIC)
+file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/models/cad ${CMAKE_BINARY_DIR}/share/r3pm/cad SYMBOLIC)
+file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/models/samples ${CMAKE_BINARY_DIR}/share/r3pm/samples SYMBOLIC)
 
 add_subdirectory(core)
 add_subdirectory(core/cli)
@@ -98,3 +106,5 @@ endif()
 if(R3PM_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+# cmake --install: bin/, share/r3pm/, the systemd unit; cpack: the Debian package.
+include(deploy/package/packaging.cmake)

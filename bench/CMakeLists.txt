@@ -13,8 +13,7 @@ set_source_files_properties(fpfh_ransac.cpp PROPERTIES COMPILE_OPTIONS "-Wno-arr
 
 add_executable(r3pm-bench main.cpp)
 target_link_libraries(r3pm-bench PRIVATE r3pm_flags r3pm_bench r3pm_cli_flags CLI11::CLI11)
-target_compile_definitions(r3pm-bench PRIVATE R3PM_DEFAULT_MODEL="${R3PM_DEFAULT_MODEL}")
-install(TARGETS r3pm-bench RUNTIME DESTINATION bin)
+install(TARGETS r3pm-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT tools)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/micro/CMakeLists.txt)
   add_subdirectory(micro)

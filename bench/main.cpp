@@ -17,6 +17,7 @@
 #include "hypothesis_flags.h"
 #include "r3pm/common/error.h"
 #include "r3pm/common/rigid.h"
+#include "r3pm/io/bundled_data.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/pipeline/model_loading.h"
 
@@ -103,7 +104,8 @@ std::string CommandLine(int argc, char** argv) {
 int main(int argc, char** argv) {
   CLI::App app{"r3pm-bench: R3PM against the baselines on the protocols of ARCHITECTURE §6"};
   std::string protocol, data, classes, methods_text = "r3pm,r3pm+gicp,icp,gicp,fpfh+gicp", json_path, md_path;
-  std::string model = R3PM_DEFAULT_MODEL, dump_dir;
+  const std::string default_model = DefaultModelPath().string();
+  std::string model = default_model, dump_dir;
   int limit = -1, seeds = 1, threads = 1, iterations = 5;
   Eigen::Index points = 512;
   double rotation = 45.0;
@@ -127,7 +129,7 @@ int main(int argc, char** argv) {
   app.add_option("--rotation", rotation, "Largest Euler angle of the initial misalignment (45, 90, 180)")
       ->check(CLI::Range(0.0, 180.0))
       ->capture_default_str();
-  app.add_option("--model", model, "R3PM-Net weights")->capture_default_str();
+  app.add_option("--model", model, "R3PM-Net weights")->envname("R3PM_MODEL")->capture_default_str();
   app.add_option("--points", points, "Network points N of r3pm")->capture_default_str();
   app.add_option("--iterations", iterations, "Coarse iterations K of r3pm")->capture_default_str();
   int fpfh_iterations = MethodSettings{}.fpfh.max_iterations;
@@ -157,7 +159,7 @@ int main(int argc, char** argv) {
       if (std::find(methods.begin(), methods.end(), m) != methods.end()) ordered.push_back(m);
     if (ordered.empty()) throw Error(ErrorCode::kInvalidArgument, "--methods names no method");
 
-    const LoadedModel loaded = LoadModelOrDefault(model, model == R3PM_DEFAULT_MODEL);
+    const LoadedModel loaded = LoadModelOrDefault(model, model == default_model);
     if (loaded.is_default_initialisation)
       std::cerr << "r3pm-bench: " << model << " not found; using the untrained seed-0 network\n";
     const Registrar registrar(loaded.net);

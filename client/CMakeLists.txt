@@ -10,6 +10,6 @@ target_link_libraries(r3pm_client PUBLIC r3pm_proto r3pm_io Threads::Threads
 add_executable(r3pm-client main.cpp)
 target_link_libraries(r3pm-client PRIVATE r3pm_flags r3pm_client CLI11::CLI11)
 target_compile_definitions(r3pm-client PRIVATE R3PM_VERSION="${PROJECT_VERSION}")
-install(TARGETS r3pm-client RUNTIME DESTINATION bin)
+install(TARGETS r3pm-client RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
 add_subdirectory(python)

@@ -15,10 +15,8 @@ target_link_libraries(r3pm_server
           nlohmann_json::nlohmann_json OpenSSL::Crypto)
 target_compile_definitions(r3pm_server PRIVATE
   R3PM_VERSION="${PROJECT_VERSION}"
-  R3PM_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
-  R3PM_DEFAULT_MODEL="${R3PM_DEFAULT_MODEL}"
-  R3PM_DEFAULT_CAD_DIR="${R3PM_DEFAULT_CAD_DIR}")
+  R3PM_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
 
 add_executable(r3pm-server main.cpp)
 target_link_libraries(r3pm-server PRIVATE r3pm_flags r3pm_server)
-install(TARGETS r3pm-server RUNTIME DESTINATION bin)
+install(TARGETS r3pm-server RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)

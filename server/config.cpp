@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "r3pm/common/error.h"
+#include "r3pm/io/bundled_data.h"
 
 namespace r3pm::server {
 
@@ -35,8 +36,8 @@ void ServerConfig::CheckSecurity() const {
 
 std::optional<ServerConfig> ParseServerConfig(int argc, char** argv, int* exit_code) {
   ServerConfig config;
-  config.model = R3PM_DEFAULT_MODEL;
-  config.cad_dir = R3PM_DEFAULT_CAD_DIR;
+  config.model = DefaultModelPath();
+  config.cad_dir = DefaultCadDir();
   std::string cad_unit, log_format = "text", model;
 
   CLI::App app{"r3pm-server: registers 3D scans of parts to their CAD models over gRPC"};

@@ -13,4 +13,4 @@ target_link_libraries(r3pm_train PUBLIC r3pm_core ${TORCH_LIBRARIES} PRIVATE r3p
 
 add_executable(r3pm-train main.cpp)
 target_link_libraries(r3pm-train PRIVATE r3pm_flags r3pm_train CLI11::CLI11)
-install(TARGETS r3pm-train RUNTIME DESTINATION bin)
+install(TARGETS r3pm-train RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT tools)

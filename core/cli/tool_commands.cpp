@@ -8,6 +8,7 @@
 #include "commands.h"
 #include "r3pm/common/error.h"
 #include "r3pm/geometry/sampling.h"
+#include "r3pm/io/bundled_data.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/net/weights.h"
 #include "r3pm/synth/cad_parts.h"
@@ -41,12 +42,12 @@ Command AddSampleCommand(CLI::App& app) {
 
 Command AddInfoCommand(CLI::App& app) {
   struct Args {
-    std::string model = R3PM_DEFAULT_MODEL;
+    std::string model = DefaultModelPath().string();
     bool json = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("info", "Show a weights file's architecture header and checksum");
-  sub->add_option("--model", args->model, "Weights file (.r3w)")->capture_default_str();
+  sub->add_option("--model", args->model, "Weights file (.r3w)")->envname("R3PM_MODEL")->capture_default_str();
   sub->add_flag("--json", args->json, "Print JSON");
   return [args] {
     const Weights w = LoadWeights(args->model);

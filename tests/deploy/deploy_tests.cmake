@@ -13,3 +13,10 @@ if(TARGET r3pm-server AND TARGET r3pm-client)
            COMMAND ${R3PM_SOURCE_DIR}/deploy/compose/test-dashboard-queries.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(deploy.dashboard_queries PROPERTIES TIMEOUT 300 LABELS "deploy" SKIP_RETURN_CODE 77)
 endif()
+# The install layout (relocatable, data found beside the binaries) and the .deb's
+# metadata; the container install of the package is deploy/test-package.sh.
+if(TARGET r3pm-server AND TARGET r3pm-client AND TARGET r3pm)
+  add_test(NAME deploy.install_and_package
+           COMMAND ${CMAKE_CURRENT_LIST_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${R3PM_SOURCE_DIR})
+  set_tests_properties(deploy.install_and_package PROPERTIES TIMEOUT 300 LABELS "deploy")
+endif()
