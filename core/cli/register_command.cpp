@@ -1,37 +1,26 @@
-// r3pm register: one scan against one CAD file, result on stdout as text or JSON.
+// r3pm register: a scan (or a folder of scans) against one CAD model; results as
+// text or JSON on stdout (one scan), or as JSON lines / CSV (a folder, batch_register.cpp).
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
 
 #include "commands.h"
-#include "hypothesis_flags.h"
 #include "r3pm/common/error.h"
 #include "r3pm/common/rigid.h"
 #include "r3pm/common/stopwatch.h"
+#include "r3pm/io/bundled_data.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/io/transform_io.h"
 #include "r3pm/pipeline/model_loading.h"
-#include "r3pm/pipeline/registrar.h"
+#include "register_session.h"
 
 namespace r3pm::cli {
 namespace {
-
-struct RegisterArgs {
-  std::string cad, scan, model = R3PM_DEFAULT_MODEL, out, initial_guess;
-  std::string coarse = "r3pm", refine = "gicp";
-  std::string scan_unit, cad_unit;
-  int iterations = 5, threads = 1;
-  long points = 512, fine_points = 1024;
-  double tolerance = 0;
-  std::string sensor;  // "x,y,z" in scan units
-  HypothesisFlags hypotheses;
-  uint64_t seed = 0;
-  bool json = false;
-};
 
 Eigen::Vector3d ParseVector3(const std::string& text, const std::string& flag) {
   Eigen::Vector3d v;
@@ -60,13 +49,125 @@ nlohmann::json MatrixJson(const Eigen::Matrix4d& m) {
   return rows;
 }
 
-// The documented, stable JSON of `r3pm register --json` (README, "Result JSON").
-nlohmann::json ResultJson(const RegisterArgs& args, const RegistrationResult& r,
-                          const std::string& model_version, double load_ms) {
+void PrintText(const RegistrationResult& r, const std::string& model_version) {
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(6);
+  out << "transform (scan -> CAD, scan units):\n";
+  for (int i = 0; i < 4; ++i) {
+    out << " ";
+    for (int k = 0; k < 4; ++k) out << " " << std::setw(12) << r.transform(i, k);
+    out << "\n";
+  }
+  out << "fitness      " << r.quality.fitness << "  (" << r.quality.inliers << " inliers within tau)\n";
+  out << "inlier_rmse  ";
+  if (r.quality.inlier_rmse) out << *r.quality.inlier_rmse << "\n";
+  else out << "undefined (no inliers)\n";
+  out << "chamfer      " << r.quality.chamfer << "\n";
+  out << "verdict      " << ToString(r.verdict.status) << "  (score " << r.verdict.score << ", margin "
+      << r.verdict.margin << "; found by " << ToString(r.record.winner) << ", " << r.record.hypotheses
+      << " hypotheses)\n";
+  out << "tolerance    " << r.quality.tau << "\n";
+  out << "points       received " << r.points_received << ", non-finite dropped " << r.non_finite_dropped
+      << ", used " << r.points_used << "\n";
+  out << std::setprecision(2);
+  out << "times_ms     preprocess " << r.times.preprocess_ms << ", coarse " << r.times.coarse_ms
+      << ", hypotheses " << r.times.hypotheses_ms << ", fine " << r.times.fine_ms << ", evaluate " << r.times.evaluate_ms << ", total "
+      << r.times.total_ms << "\n";
+  out << "model        " << model_version << "\n";
+  std::cout << out.str();
+}
+
+std::filesystem::path ResolveCadFile(const RegisterArgs& args) {
+  const std::filesystem::path given(args.cad);
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(given, ec)) return given;
+  const std::filesystem::path dir = args.cad_dir.empty() ? DefaultCadDir() : std::filesystem::path(args.cad_dir);
+  if (!given.has_parent_path() && !given.has_extension()) {
+    for (const char* extension : {".ply", ".stl", ".obj", ".off"}) {
+      const std::filesystem::path candidate = dir / (args.cad + extension);
+      if (std::filesystem::is_regular_file(candidate, ec)) return candidate;
+    }
+  }
+  std::vector<std::string> found;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string extension = entry.path().extension().string();
+    if (extension == ".ply" || extension == ".stl" || extension == ".obj" || extension == ".off")
+      found.push_back(entry.path().stem().string());
+  }
+  std::sort(found.begin(), found.end());
+  std::string ids;
+  for (const std::string& id : found) ids += (ids.empty() ? "" : ", ") + id;
+  throw Error(ErrorCode::kInvalidArgument,
+              "--cad '" + args.cad + "' is neither a file nor a model of the CAD folder " + dir.string() +
+                  (ids.empty() ? " (which has no .ply/.stl/.obj/.off files)" : " (its ids: " + ids + ")"));
+}
+
+int RunRegister(const RegisterArgs& args, bool model_given) {
+  Stopwatch load_watch;
+  const PointCloud scan = ReadPointCloud(args.scan);  // bad input fails before any slow loading
+  RegisterSession session = OpenSession(args, model_given);
+  session.load_ms = load_watch.ElapsedMs();
+  const Registrar registrar(session.net);
+  const RegistrationResult result = registrar.Register(scan, *session.cad, session.options);
+  if (!args.out.empty()) {
+    PointCloud aligned;
+    aligned.points = TransformPoints(result.transform, scan.points);
+    WritePly(args.out, aligned);
+  }
+  if (args.json) std::cout << ResultJson(args, session, args.scan, result).dump(2) << "\n";
+  else PrintText(result, session.model_version);
+  return 0;
+}
+
+}  // namespace
+
+RegisterSession OpenSession(const RegisterArgs& args, bool model_given) {
+  Stopwatch watch;
+  RegisterSession session;
+  RegistrationOptions& options = session.options;
+  options.coarse = CoarseMethodFromString(args.coarse);
+  options.fine.method = FineMethodFromString(args.refine);
+  options.iterations = args.iterations;
+  options.points = args.points;
+  options.fine_points = args.fine_points;
+  options.seed = args.seed;
+  options.hypotheses = args.hypotheses.Resolve();
+  if (!args.sensor.empty()) options.sensor_position = ParseVector3(args.sensor, "--sensor");
+  options.threads = args.threads;
+  if (args.tolerance > 0) options.tolerance = args.tolerance;
+  else if (args.tolerance < 0) throw Error(ErrorCode::kInvalidArgument, "--tolerance must be positive");
+  if (!args.scan_unit.empty() || !args.cad_unit.empty()) {
+    const LengthUnit scan_unit = LengthUnitFromString(args.scan_unit.empty() ? args.cad_unit : args.scan_unit);
+    const LengthUnit cad_unit = LengthUnitFromString(args.cad_unit.empty() ? args.scan_unit : args.cad_unit);
+    options.scan_to_cad_scale = UnitScale(scan_unit, cad_unit);
+  }
+  if (!args.initial_guess.empty()) options.initial_guess = ReadTransform(args.initial_guess);
+  ValidateOptions(options);
+  session.cad_file = ResolveCadFile(args);
+
+  if (options.coarse == CoarseMethod::kR3pm) {
+    LoadedModel loaded = LoadModelOrDefault(args.model, !model_given);
+    if (loaded.is_default_initialisation)
+      std::cerr << "r3pm: note: no model at " << args.model << "; using the untrained seeded network\n";
+    session.net = loaded.net;
+    session.model_version = session.net->weights().model_version;
+  }
+  CadLibrarySettings settings;
+  settings.threads = args.threads;
+  const std::string id = session.cad_file.stem().string();
+  session.cad = HasFaces(session.cad_file)
+                    ? CadLibrary::BuildModel(id, ReadMesh(session.cad_file), session.net.get(), settings)
+                    : CadLibrary::BuildModel(id, ReadPointCloud(session.cad_file), 0, session.net.get(), settings);
+  session.load_ms = watch.ElapsedMs();
+  return session;
+}
+
+nlohmann::json ResultJson(const RegisterArgs& args, const RegisterSession& session,
+                          const std::filesystem::path& scan, const RegistrationResult& r) {
   nlohmann::json j;
-  j["cad"] = args.cad;
-  j["scan"] = args.scan;
-  j["model_version"] = model_version;
+  j["cad"] = session.cad_file.string();
+  j["scan"] = scan.string();
+  j["model_version"] = session.model_version;
   j["transform"] = MatrixJson(r.transform);
   j["fitness"] = r.quality.fitness;
   j["inlier_rmse_defined"] = r.quality.inlier_rmse.has_value();
@@ -98,7 +199,7 @@ nlohmann::json ResultJson(const RegisterArgs& args, const RegistrationResult& r,
                      {"verification_tolerance", r.record.verification_tolerance},
                      {"scan_noise", r.record.scan_noise},
                      {"sources", sources}};
-  j["times_ms"] = {{"load", load_ms},
+  j["times_ms"] = {{"load", session.load_ms},
                    {"preprocess", r.times.preprocess_ms},
                    {"coarse", r.times.coarse_ms},
                    {"hypotheses", r.times.hypotheses_ms},
@@ -108,94 +209,23 @@ nlohmann::json ResultJson(const RegisterArgs& args, const RegistrationResult& r,
   return j;
 }
 
-void PrintText(const RegistrationResult& r, const std::string& model_version) {
-  std::ostringstream out;
-  out << std::fixed << std::setprecision(6);
-  out << "transform (scan -> CAD, scan units):\n";
-  for (int i = 0; i < 4; ++i) {
-    out << " ";
-    for (int k = 0; k < 4; ++k) out << " " << std::setw(12) << r.transform(i, k);
-    out << "\n";
-  }
-  out << "fitness      " << r.quality.fitness << "  (" << r.quality.inliers << " inliers within tau)\n";
-  out << "inlier_rmse  ";
-  if (r.quality.inlier_rmse) out << *r.quality.inlier_rmse << "\n";
-  else out << "undefined (no inliers)\n";
-  out << "chamfer      " << r.quality.chamfer << "\n";
-  out << "verdict      " << ToString(r.verdict.status) << "  (score " << r.verdict.score << ", margin "
-      << r.verdict.margin << "; found by " << ToString(r.record.winner) << ", " << r.record.hypotheses
-      << " hypotheses)\n";
-  out << "tolerance    " << r.quality.tau << "\n";
-  out << "points       received " << r.points_received << ", non-finite dropped " << r.non_finite_dropped
-      << ", used " << r.points_used << "\n";
-  out << std::setprecision(2);
-  out << "times_ms     preprocess " << r.times.preprocess_ms << ", coarse " << r.times.coarse_ms
-      << ", hypotheses " << r.times.hypotheses_ms << ", fine " << r.times.fine_ms << ", evaluate " << r.times.evaluate_ms << ", total "
-      << r.times.total_ms << "\n";
-  out << "model        " << model_version << "\n";
-  std::cout << out.str();
-}
-
-int RunRegister(const RegisterArgs& args, bool model_given) {
-  Stopwatch load_watch;
-  RegistrationOptions options;
-  options.coarse = CoarseMethodFromString(args.coarse);
-  options.fine.method = FineMethodFromString(args.refine);
-  options.iterations = args.iterations;
-  options.points = args.points;
-  options.fine_points = args.fine_points;
-  options.seed = args.seed;
-  options.hypotheses = args.hypotheses.Resolve();
-  if (!args.sensor.empty()) options.sensor_position = ParseVector3(args.sensor, "--sensor");
-  options.threads = args.threads;
-  if (args.tolerance > 0) options.tolerance = args.tolerance;
-  else if (args.tolerance < 0) throw Error(ErrorCode::kInvalidArgument, "--tolerance must be positive");
-  if (!args.scan_unit.empty() || !args.cad_unit.empty()) {
-    const LengthUnit scan_unit = LengthUnitFromString(args.scan_unit.empty() ? args.cad_unit : args.scan_unit);
-    const LengthUnit cad_unit = LengthUnitFromString(args.cad_unit.empty() ? args.scan_unit : args.cad_unit);
-    options.scan_to_cad_scale = UnitScale(scan_unit, cad_unit);
-  }
-  if (!args.initial_guess.empty()) options.initial_guess = ReadTransform(args.initial_guess);
-  ValidateOptions(options);
-
-  const PointCloud scan = ReadPointCloud(args.scan);  // bad input fails before any slow loading
-  std::shared_ptr<const R3pmNet> net;
-  std::string model_version = "none";
-  if (options.coarse == CoarseMethod::kR3pm) {
-    LoadedModel loaded = LoadModelOrDefault(args.model, !model_given);
-    if (loaded.is_default_initialisation)
-      std::cerr << "r3pm: note: no model at " << args.model << "; using the untrained seeded network\n";
-    net = loaded.net;
-    model_version = net->weights().model_version;
-  }
-  CadLibrarySettings settings;
-  settings.threads = args.threads;
-  const std::string id = std::filesystem::path(args.cad).stem().string();
-  std::shared_ptr<const CadModel> cad =
-      HasFaces(args.cad) ? CadLibrary::BuildModel(id, ReadMesh(args.cad), net.get(), settings)
-                         : CadLibrary::BuildModel(id, ReadPointCloud(args.cad), 0, net.get(), settings);
-  const double load_ms = load_watch.ElapsedMs();
-
-  const Registrar registrar(net);
-  const RegistrationResult result = registrar.Register(scan, *cad, options);
-  if (!args.out.empty()) {
-    PointCloud aligned;
-    aligned.points = TransformPoints(result.transform, scan.points);
-    WritePly(args.out, aligned);
-  }
-  if (args.json) std::cout << ResultJson(args, result, model_version, load_ms).dump(2) << "\n";
-  else PrintText(result, model_version);
-  return 0;
-}
-
-}  // namespace
-
 Command AddRegisterCommand(CLI::App& app) {
   auto args = std::make_shared<RegisterArgs>();
   CLI::App* sub = app.add_subcommand("register", "Register a scan to a CAD model and print the transform");
-  sub->add_option("--cad", args->cad, "CAD model: mesh (STL/OBJ/OFF/PLY) or cloud")->required()->check(CLI::ExistingFile);
-  sub->add_option("--scan", args->scan, "Scan cloud (PLY/PCD/XYZ/CSV)")->required()->check(CLI::ExistingFile);
-  auto* model = sub->add_option("--model", args->model, "Weights file (.r3w)")->capture_default_str();
+  args->model = DefaultModelPath().string();
+  sub->add_option("--cad", args->cad,
+                  "CAD model: a mesh (STL/OBJ/OFF/PLY) or cloud file, or the id of one in --cad-dir")
+      ->required();
+  sub->add_option("--cad-dir", args->cad_dir, "Folder of CAD models that --cad ids name (default " +
+                                                  DefaultCadDir().string() + ")")
+      ->envname("R3PM_CAD_DIR");
+  auto* scan = sub->add_option("--scan", args->scan, "Scan cloud (PLY/PCD/XYZ/CSV)")->check(CLI::ExistingFile);
+  auto* scan_dir = sub->add_option("--scan-dir", args->scan_dir,
+                                   "Register every scan file of this folder (batch): one result per scan in "
+                                   "--out (.jsonl or .csv; default JSON lines on stdout), a summary at the end")
+                       ->check(CLI::ExistingDirectory);
+  scan->excludes(scan_dir);
+  auto* model = sub->add_option("--model", args->model, "Weights file (.r3w)")->envname("R3PM_MODEL")->capture_default_str();
   sub->add_option("--coarse", args->coarse, "Coarse method: r3pm | none")->capture_default_str();
   sub->add_option("--refine", args->refine, "Fine method: gicp | icp | none")->capture_default_str();
   sub->add_option("--iterations", args->iterations, "Coarse iterations K")->capture_default_str();
@@ -213,8 +243,15 @@ Command AddRegisterCommand(CLI::App& app) {
   sub->add_option("--initial-guess", args->initial_guess,
                   "Initial scan -> CAD pose (4x4 text file, scan units), e.g. the fixture's nominal pose");
   sub->add_flag("--json", args->json, "Print one JSON object (fields documented in the README)");
-  sub->add_option("--out", args->out, "Write the aligned scan as PLY");
-  return [args, model] { return RunRegister(*args, model->count() > 0); };
+  sub->add_option("--out", args->out,
+                  "One scan: write it aligned, as PLY. --scan-dir: the results file, .jsonl or .csv");
+  return [args, model, scan, scan_dir] {
+    if (scan->count() == 0 && scan_dir->count() == 0)
+      throw Error(ErrorCode::kInvalidArgument, "give the scan: --scan FILE, or --scan-dir DIR for a batch");
+    const bool model_given = model->count() > 0;
+    if (scan_dir->count() > 0) return RunBatch(*args, OpenSession(*args, model_given));
+    return RunRegister(*args, model_given);
+  };
 }
 
 }  // namespace r3pm::cli

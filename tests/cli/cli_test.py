@@ -6,6 +6,7 @@ Usage: cli_test.py R3PM_BINARY SOURCE_DIR CASE
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -150,6 +151,67 @@ def case_depth_camera_frame():
             ok=False)
 
 
+def case_batch():
+    # --scan-dir: one line per scan in name order, each the result `--scan` gives for that
+    # file; a bad file reported in its own line (the batch goes on, exit 1); a summary of
+    # the verdicts; the CAD given by id.
+    with tempfile.TemporaryDirectory() as d:
+        scans = os.path.join(d, "scans")
+        os.mkdir(scans)
+        shutil.copy(SCAN, os.path.join(scans, "part0.ply"))
+        for i, rz in [(1, 25), (2, 35)]:
+            run("simulate-scan", "--mesh", CAD, "--seed", str(i), "--rz", str(rz), "-o",
+                os.path.join(scans, f"part{i}.ply"))
+        truncated = os.path.join(scans, "part3.ply")
+        open(truncated, "wb").write(open(SCAN, "rb").read()[:700])
+        open(os.path.join(scans, "notes.md"), "w").write("not a scan\n")
+        cad_dir = os.path.join(SOURCE, "models/cad")
+        common = ["register", "--cad", "angle_bracket", "--cad-dir", cad_dir, "--scan-dir", scans,
+                  "--budget-ms", "60000"]
+        jsonl = os.path.join(d, "results.jsonl")
+        p = run(*common, "--out", jsonl, ok=False)
+        assert p.returncode == 1, (p.returncode, p.stderr)
+        lines = [json.loads(l) for l in open(jsonl)]
+        assert [os.path.basename(l["scan"]) for l in lines] == ["part0.ply", "part1.ply", "part2.ply", "part3.ply"]
+        assert "error" in lines[3] and "part3.ply" in lines[3]["error"], lines[3]
+        for line in lines[:3]:
+            assert line["cad"].endswith("angle_bracket.ply"), line["cad"]
+            alone = json.loads(run("register", "--cad", CAD, "--scan", line["scan"], "--budget-ms", "60000",
+                                   "--json").stdout)
+            assert line["transform"] == alone["transform"] and line["verdict"] == alone["verdict"], line["scan"]
+        truth = read_pose(POSE)  # the bundled sample is a scan of this part
+        assert lines[0]["verdict"]["status"] == "aligned", lines[0]["verdict"]
+        assert rre_deg(lines[0]["transform"], truth) < 3 and rte(lines[0]["transform"], truth) < 2
+        verdicts = [l["verdict"]["status"] for l in lines[:3]]
+        counts = ", ".join(f"{v} {verdicts.count(v)}" for v in ["aligned", "ambiguous", "rejected"])
+        assert f"{counts}, failed 1" in p.stdout, (counts, p.stdout)
+        assert "p50" in p.stdout and jsonl in p.stdout, p.stdout
+
+        csv_path = os.path.join(d, "results.csv")
+        run(*common, "--out", csv_path, ok=False)
+        import csv
+        rows = list(csv.DictReader(open(csv_path)))
+        assert [r["status"] for r in rows] == ["ok", "ok", "ok", "error"], rows
+        assert rows[0]["verdict"] == "aligned" and float(rows[0]["fitness"]) > 0.5, rows[0]
+        assert float(rows[1]["r00"]) == lines[1]["transform"][0][0], (rows[1], lines[1]["transform"])
+        assert "part3.ply" in rows[3]["error"], rows[3]
+
+        os.remove(truncated)
+        p = run(*common)  # all good: exit 0, JSON lines on stdout, the summary on stderr
+        assert len(p.stdout.splitlines()) == 3 and "failed 0" in p.stderr, (p.stdout, p.stderr)
+        p = run("register", "--cad", "no_such_part", "--cad-dir", cad_dir, "--scan-dir", scans, ok=False)
+        assert "no_such_part" in p.stderr and "angle_bracket" in p.stderr, p.stderr
+        p = run("register", "--cad", CAD, "--scan-dir", scans, "--out", os.path.join(d, "r.txt"), ok=False)
+        assert ".jsonl or .csv" in p.stderr, p.stderr
+        p = run("register", "--cad", CAD, "--scan-dir", scans, "--scan", SCAN, ok=False)
+        assert "excludes" in p.stderr, p.stderr
+        empty = os.path.join(d, "empty")
+        os.mkdir(empty)
+        p = run("register", "--cad", CAD, "--scan-dir", empty, ok=False)
+        assert "has no scan files" in p.stderr, p.stderr
+
+
 {"register_json": case_register_json, "refine_from_guess": case_refine_from_guess, "bad_input": case_bad_input,
- "sample_and_info": case_sample_and_info, "depth_camera_frame": case_depth_camera_frame}[CASE]()
+ "sample_and_info": case_sample_and_info, "depth_camera_frame": case_depth_camera_frame,
+ "batch": case_batch}[CASE]()
 print(f"cli {CASE}: 1 passed, 0 failed")
