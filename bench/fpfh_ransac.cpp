@@ -65,11 +65,12 @@ struct FpfhTarget::Impl {
 FpfhTarget::FpfhTarget(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 FpfhTarget::~FpfhTarget() = default;
 
-std::shared_ptr<const FpfhTarget> FpfhTarget::Build(const Points& target, const FpfhSettings& settings,
-                                                    uint64_t seed) {
+std::shared_ptr<const FpfhTarget> FpfhTarget::Build(const Points& target,
+                                                    const FpfhSettings& settings, uint64_t seed) {
   if (target.cols() <= settings.normal_neighbors)
-    throw Error(ErrorCode::kInvalidArgument, "FPFH target needs more than " +
-                                                 std::to_string(settings.normal_neighbors) + " points");
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        "FPFH target needs more than " + std::to_string(settings.normal_neighbors) + " points");
   auto impl = std::make_unique<Impl>();
   impl->cloud = ToPcl(target, settings.points, seed);
   impl->features = ComputeFpfh(impl->cloud, settings);
@@ -79,8 +80,9 @@ std::shared_ptr<const FpfhTarget> FpfhTarget::Build(const Points& target, const 
 FpfhResult FpfhRansac(const Points& source, const FpfhTarget& target, const FpfhSettings& settings,
                       uint64_t seed) {
   if (source.cols() <= settings.normal_neighbors)
-    throw Error(ErrorCode::kInvalidArgument, "FPFH source needs more than " +
-                                                 std::to_string(settings.normal_neighbors) + " points");
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        "FPFH source needs more than " + std::to_string(settings.normal_neighbors) + " points");
   FpfhResult result;
   Stopwatch watch;
   const Cloud::Ptr cloud = ToPcl(source, settings.points, seed);

@@ -12,15 +12,15 @@ namespace r3pm::bench {
 
 // Distances in the target's unit-sphere units.
 struct FpfhSettings {
-  Eigen::Index points = 1024;    // random subsample of each side the features are built on
-  int normal_neighbors = 15;     // k-nearest normals (robust to uneven density)
-  double feature_radius = 0.25;  // FPFH support, about 5 point spacings at 1024 points
-  int max_iterations = 10000;    // RANSAC hypotheses
-  int samples = 3;               // correspondences per hypothesis
+  Eigen::Index points = 1024;         // random subsample of each side the features are built on
+  int normal_neighbors = 15;          // k-nearest normals (robust to uneven density)
+  double feature_radius = 0.25;       // FPFH support, about 5 point spacings at 1024 points
+  int max_iterations = 10000;         // RANSAC hypotheses
+  int samples = 3;                    // correspondences per hypothesis
   int correspondence_randomness = 3;  // pick among this many nearest features
-  double similarity = 0.9;       // edge-length ratio of the pre-rejection test
-  double inlier_distance = 0.05; // inlier threshold of the consensus
-  double inlier_fraction = 0.25; // a hypothesis must explain this share of the source
+  double similarity = 0.9;            // edge-length ratio of the pre-rejection test
+  double inlier_distance = 0.05;      // inlier threshold of the consensus
+  double inlier_fraction = 0.25;      // a hypothesis must explain this share of the source
 };
 
 // The CAD side's features, computed once per model as a deployment would.
@@ -39,8 +39,8 @@ class FpfhTarget {
 
 struct FpfhResult {
   Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // source -> target
-  bool found = false;        // RANSAC returned a hypothesis that passed its tests
-  double features_ms = 0;    // source normals + FPFH
+  bool found = false;      // RANSAC returned a hypothesis that passed its tests
+  double features_ms = 0;  // source normals + FPFH
   double ransac_ms = 0;
 };
 

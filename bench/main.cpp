@@ -1,7 +1,8 @@
 // r3pm-bench: accuracy and speed of R3PM against the classical baselines, all on
 // the same pairs in one process (ARCHITECTURE §6).
 //   r3pm-bench --protocol p1|p1-partial|p2|p3 --data DIR|MANIFEST|generated[:FIRST[:COUNT]]
-//              [--limit N] [--seeds S] [--methods LIST] [--threads T] [--json FILE] [--markdown FILE]
+//              [--limit N] [--seeds S] [--methods LIST] [--threads T] [--json FILE] [--markdown
+//              FILE]
 // Exit 0 after a complete run, 2 on bad arguments or unreadable data.
 
 #include <CLI/CLI.hpp>
@@ -46,13 +47,14 @@ bool ParseGenerated(const std::string& data, uint64_t* first, int* count) {
     if (s >> colon && colon == ':') s >> *count;
   }
   if (!s.eof() && s.fail()) throw Error(ErrorCode::kInvalidArgument, "bad --data '" + data + "'");
-  if (*count < 1) throw Error(ErrorCode::kInvalidArgument, "--data " + data + ": count must be >= 1");
+  if (*count < 1)
+    throw Error(ErrorCode::kInvalidArgument, "--data " + data + ": count must be >= 1");
   return true;
 }
 
-std::vector<BenchPair> BuildPairs(const std::string& protocol, const std::string& data, const std::string& classes,
-                                  const std::vector<uint64_t>& seeds, int limit, double rotation, int threads,
-                                  bool part_symmetries) {
+std::vector<BenchPair> BuildPairs(const std::string& protocol, const std::string& data,
+                                  const std::string& classes, const std::vector<uint64_t>& seeds,
+                                  int limit, double rotation, int threads, bool part_symmetries) {
   if (protocol == "p3") {
     P3Settings p3;
     p3.max_rotation_deg = rotation;
@@ -73,15 +75,18 @@ std::vector<BenchPair> BuildPairs(const std::string& protocol, const std::string
     pool.AddGeneratedParts(first, limit > 0 ? std::min(count, limit) : count);
   } else {
     if (!std::filesystem::is_directory(data))
-      throw Error(ErrorCode::kNotFound, "--data " + data + " is not a directory (development data such as "
-                                        "../shared/data/modelnet40_train is not shipped with R3PM)");
+      throw Error(ErrorCode::kNotFound,
+                  "--data " + data +
+                      " is not a directory (development data such as "
+                      "../shared/data/modelnet40_train is not shipped with R3PM)");
     pool.AddDirectory(data, {}, SplitList(classes), limit);
   }
   if (pool.empty()) throw Error(ErrorCode::kInvalidArgument, "no shapes found in " + data);
   return MakeProtocolPairs(pool, request);
 }
 
-void DumpPair(const std::filesystem::path& dir, const BenchPair& pair, const Eigen::Matrix4d& estimate) {
+void DumpPair(const std::filesystem::path& dir, const BenchPair& pair,
+              const Eigen::Matrix4d& estimate) {
   std::filesystem::create_directories(dir);
   auto write = [&](const char* name, const Points& p) {
     PointCloud c;
@@ -103,22 +108,27 @@ std::string CommandLine(int argc, char** argv) {
 
 int main(int argc, char** argv) {
   CLI::App app{"r3pm-bench: R3PM against the baselines on the protocols of ARCHITECTURE §6"};
-  std::string protocol, data, classes, methods_text = "r3pm,r3pm+gicp,icp,gicp,fpfh+gicp", json_path, md_path;
+  std::string protocol, data, classes, methods_text = "r3pm,r3pm+gicp,icp,gicp,fpfh+gicp",
+                                       json_path, md_path;
   const std::string default_model = DefaultModelPath().string();
   std::string model = default_model, dump_dir;
   int limit = -1, seeds = 1, threads = 1, iterations = 5;
   Eigen::Index points = 512;
   double rotation = 45.0;
-  app.add_option("--protocol", protocol,
-                 "p1 | p1-partial | p2 | p3 | p4 (a simulated depth-camera frame at any pose; --rotation "
-                 "does not apply)")
+  app.add_option(
+         "--protocol", protocol,
+         "p1 | p1-partial | p2 | p3 | p4 (a simulated depth-camera frame at any pose; --rotation "
+         "does not apply)")
       ->required()
       ->check(CLI::IsMember({"p1", "p1-partial", "p2", "p3", "p4"}));
   app.add_option("--data", data,
-                 "Mesh / point-file directory (p1, p1-partial, p2, p4), a P3 manifest, or generated[:FIRST[:COUNT]]")
+                 "Mesh / point-file directory (p1, p1-partial, p2, p4), a P3 manifest, or "
+                 "generated[:FIRST[:COUNT]]")
       ->required();
-  app.add_option("--classes", classes, "Only these sub-directories (classes) of --data, comma-separated");
-  app.add_option("--limit", limit, "Shapes (P3: manifest entries) per seed; -1 = all")->capture_default_str();
+  app.add_option("--classes", classes,
+                 "Only these sub-directories (classes) of --data, comma-separated");
+  app.add_option("--limit", limit, "Shapes (P3: manifest entries) per seed; -1 = all")
+      ->capture_default_str();
   app.add_option("--seeds", seeds, "Seeds 1..S: one pass over the shapes each")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
@@ -126,10 +136,13 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "Thread budget of each registration")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
-  app.add_option("--rotation", rotation, "Largest Euler angle of the initial misalignment (45, 90, 180)")
+  app.add_option("--rotation", rotation,
+                 "Largest Euler angle of the initial misalignment (45, 90, 180)")
       ->check(CLI::Range(0.0, 180.0))
       ->capture_default_str();
-  app.add_option("--model", model, "R3PM-Net weights")->envname("R3PM_MODEL")->capture_default_str();
+  app.add_option("--model", model, "R3PM-Net weights")
+      ->envname("R3PM_MODEL")
+      ->capture_default_str();
   app.add_option("--points", points, "Network points N of r3pm")->capture_default_str();
   app.add_option("--iterations", iterations, "Coarse iterations K of r3pm")->capture_default_str();
   int fpfh_iterations = MethodSettings{}.fpfh.max_iterations;
@@ -140,14 +153,17 @@ int main(int argc, char** argv) {
   hypotheses.Add(app);
   bool wrong_part = false;
   app.add_flag("--wrong-part", wrong_part,
-               "r3pm methods: also register each scan against the previous pair's part and count rejections");
+               "r3pm methods: also register each scan against the previous pair's part and count "
+               "rejections");
   bool generated_pose_only = false;
   app.add_flag("--generated-pose-only", generated_pose_only,
-               "p1/p1-partial/p2: do not look for the parts' self-symmetries; success is then against the generated "
+               "p1/p1-partial/p2: do not look for the parts' self-symmetries; success is then "
+               "against the generated "
                "pose alone");
   app.add_option("--json", json_path, "Write the JSON report here");
   app.add_option("--markdown", md_path, "Write the Markdown table here");
-  app.add_option("--dump", dump_dir, "Write the first pair (source, target, r3pm+gicp result) as PLY here");
+  app.add_option("--dump", dump_dir,
+                 "Write the first pair (source, target, r3pm+gicp result) as PLY here");
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -174,8 +190,10 @@ int main(int argc, char** argv) {
     std::vector<uint64_t> seed_list;
     for (int s = 1; s <= seeds; ++s) seed_list.push_back(static_cast<uint64_t>(s));
     const auto start = std::chrono::steady_clock::now();
-    const std::vector<BenchPair> pairs = BuildPairs(protocol, data, classes, seed_list, limit, rotation, threads, !generated_pose_only);
-    std::cerr << "r3pm-bench: " << pairs.size() << " " << protocol << " pairs, methods " << methods_text << "\n";
+    const std::vector<BenchPair> pairs = BuildPairs(protocol, data, classes, seed_list, limit,
+                                                    rotation, threads, !generated_pose_only);
+    std::cerr << "r3pm-bench: " << pairs.size() << " " << protocol << " pairs, methods "
+              << methods_text << "\n";
 
     std::vector<PairScore> scores;
     NetWorkspace workspace;
@@ -187,22 +205,27 @@ int main(int argc, char** argv) {
       PreparedTarget target = PrepareTarget(pair, ordered, loaded.net.get(), settings);
       const TruthFit truth = GroundTruthFit(pair, target.tree);
       for (Method m : ordered) {
-        const MethodRun run = RunMethod(m, pair, target, registrar, settings, workspace, PairSeed(0, i));
+        const MethodRun run =
+            RunMethod(m, pair, target, registrar, settings, workspace, PairSeed(0, i));
         scores.push_back(ScorePair(pair, target.tree, truth, run, m));
         if (wrong_part && previous && previous->cad && previous_shape != pair.shape &&
             (m == Method::kR3pm || m == Method::kR3pmGicp)) {
-          const MethodRun other = RunMethod(m, pair, *previous, registrar, settings, workspace, PairSeed(0, i));
+          const MethodRun other =
+              RunMethod(m, pair, *previous, registrar, settings, workspace, PairSeed(0, i));
           scores.back().wrong_part_verdict = other.error.empty() ? other.verdict : "rejected";
           scores.back().wrong_part_score = other.verdict_score;
         }
-        if (i == 0 && m == Method::kR3pmGicp && !dump_dir.empty()) DumpPair(dump_dir, pair, run.transform);
+        if (i == 0 && m == Method::kR3pmGicp && !dump_dir.empty())
+          DumpPair(dump_dir, pair, run.transform);
       }
       if (wrong_part) previous = std::move(target), previous_shape = pair.shape;
-      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - bench_start).count();
+      const double elapsed =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - bench_start).count();
       if ((i + 1) % 10 == 0 || i + 1 == pairs.size()) {
-        const double eta = elapsed / static_cast<double>(i + 1) * static_cast<double>(pairs.size() - i - 1);
-        std::cerr << "  " << i + 1 << "/" << pairs.size() << " pairs, " << std::fixed << std::setprecision(0)
-                  << elapsed << " s, ETA " << eta << " s\n";
+        const double eta =
+            elapsed / static_cast<double>(i + 1) * static_cast<double>(pairs.size() - i - 1);
+        std::cerr << "  " << i + 1 << "/" << pairs.size() << " pairs, " << std::fixed
+                  << std::setprecision(0) << elapsed << " s, ETA " << eta << " s\n";
       }
     }
 
@@ -224,9 +247,10 @@ int main(int argc, char** argv) {
     info.network_points = static_cast<long>(points);
     info.max_rotation_deg = rotation;
     info.command = CommandLine(argc, argv);
-    info.symmetric_pairs = static_cast<int>(std::count_if(pairs.begin(), pairs.end(), [](const BenchPair& p) {
-      return p.ground_truth.size() > 1 || p.symmetry_axis.has_value();
-    }));
+    info.symmetric_pairs =
+        static_cast<int>(std::count_if(pairs.begin(), pairs.end(), [](const BenchPair& p) {
+          return p.ground_truth.size() > 1 || p.symmetry_axis.has_value();
+        }));
     info.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const std::string markdown = ToMarkdown(info, reports);
     std::cout << markdown;

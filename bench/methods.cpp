@@ -7,13 +7,15 @@
 namespace r3pm::bench {
 namespace {
 
-constexpr Method kMethods[] = {Method::kR3pm, Method::kR3pmGicp, Method::kIcp, Method::kGicp, Method::kFpfhGicp};
+constexpr Method kMethods[] = {Method::kR3pm, Method::kR3pmGicp, Method::kIcp, Method::kGicp,
+                               Method::kFpfhGicp};
 
 Points Subsample(const Points& points, Eigen::Index n, uint64_t seed) {
   if (points.cols() <= n) return points;
   const auto indices = RandomIndices(points.cols(), n, seed);
   Points out(3, static_cast<Eigen::Index>(indices.size()));
-  for (size_t i = 0; i < indices.size(); ++i) out.col(static_cast<Eigen::Index>(i)) = points.col(indices[i]);
+  for (size_t i = 0; i < indices.size(); ++i)
+    out.col(static_cast<Eigen::Index>(i)) = points.col(indices[i]);
   return out;
 }
 
@@ -21,8 +23,9 @@ bool Uses(const std::vector<Method>& methods, Method m) {
   return std::find(methods.begin(), methods.end(), m) != methods.end();
 }
 
-MethodRun RunR3pm(bool refine, const BenchPair& pair, const PreparedTarget& target, const Registrar& registrar,
-                  const MethodSettings& settings, NetWorkspace& workspace, uint64_t seed) {
+MethodRun RunR3pm(bool refine, const BenchPair& pair, const PreparedTarget& target,
+                  const Registrar& registrar, const MethodSettings& settings,
+                  NetWorkspace& workspace, uint64_t seed) {
   RegistrationOptions options = settings.r3pm;
   options.fine.method = refine ? options.fine.method : FineMethod::kNone;
   options.seed = seed;
@@ -64,8 +67,8 @@ MethodRun RunFromIdentity(FineMethod fine, const BenchPair& pair, const Prepared
   return run;
 }
 
-MethodRun RunFpfhGicp(const BenchPair& pair, const PreparedTarget& target, const MethodSettings& settings,
-                      uint64_t seed) {
+MethodRun RunFpfhGicp(const BenchPair& pair, const PreparedTarget& target,
+                      const MethodSettings& settings, uint64_t seed) {
   Stopwatch watch;
   const FpfhResult global = FpfhRansac(pair.source, *target.fpfh, settings.fpfh, seed);
   Stopwatch fine_watch;
@@ -76,7 +79,9 @@ MethodRun RunFpfhGicp(const BenchPair& pair, const PreparedTarget& target, const
   MethodRun run;
   run.transform = r.transform.cast<double>();
   run.total_ms = watch.ElapsedMs();
-  run.stages = {{"features", global.features_ms}, {"ransac", global.ransac_ms}, {"fine", fine_watch.ElapsedMs()}};
+  run.stages = {{"features", global.features_ms},
+                {"ransac", global.ransac_ms},
+                {"fine", fine_watch.ElapsedMs()}};
   return run;
 }
 
@@ -84,11 +89,16 @@ MethodRun RunFpfhGicp(const BenchPair& pair, const PreparedTarget& target, const
 
 const char* ToString(Method method) {
   switch (method) {
-    case Method::kR3pm: return "r3pm";
-    case Method::kR3pmGicp: return "r3pm+gicp";
-    case Method::kIcp: return "icp";
-    case Method::kGicp: return "gicp";
-    case Method::kFpfhGicp: return "fpfh+gicp";
+    case Method::kR3pm:
+      return "r3pm";
+    case Method::kR3pmGicp:
+      return "r3pm+gicp";
+    case Method::kIcp:
+      return "icp";
+    case Method::kGicp:
+      return "gicp";
+    case Method::kFpfhGicp:
+      return "fpfh+gicp";
   }
   return "?";
 }
@@ -100,10 +110,12 @@ Method MethodFromString(const std::string& text) {
               "unknown method '" + text + "' (known: r3pm, r3pm+gicp, icp, gicp, fpfh+gicp)");
 }
 
-std::vector<Method> AllMethods() { return {std::begin(kMethods), std::end(kMethods)}; }
+std::vector<Method> AllMethods() {
+  return {std::begin(kMethods), std::end(kMethods)};
+}
 
-PreparedTarget PrepareTarget(const BenchPair& pair, const std::vector<Method>& methods, const R3pmNet* net,
-                             const MethodSettings& settings) {
+PreparedTarget PrepareTarget(const BenchPair& pair, const std::vector<Method>& methods,
+                             const R3pmNet* net, const MethodSettings& settings) {
   PreparedTarget t;
   t.tree = KdTree(pair.target);
   if (Uses(methods, Method::kR3pm) || Uses(methods, Method::kR3pmGicp)) {
@@ -118,21 +130,29 @@ PreparedTarget PrepareTarget(const BenchPair& pair, const std::vector<Method>& m
       t.cad = CadLibrary::BuildModel("target", surface, 0, net, cad);
     }
   }
-  if (Uses(methods, Method::kFpfhGicp) || Uses(methods, Method::kIcp) || Uses(methods, Method::kGicp))
-    t.fine = FineTarget::Build(Subsample(pair.target, settings.fine_target_points, 0), settings.r3pm.fine);
+  if (Uses(methods, Method::kFpfhGicp) || Uses(methods, Method::kIcp) ||
+      Uses(methods, Method::kGicp))
+    t.fine = FineTarget::Build(Subsample(pair.target, settings.fine_target_points, 0),
+                               settings.r3pm.fine);
   if (Uses(methods, Method::kFpfhGicp)) t.fpfh = FpfhTarget::Build(pair.target, settings.fpfh, 0);
   return t;
 }
 
-MethodRun RunMethod(Method method, const BenchPair& pair, const PreparedTarget& target, const Registrar& registrar,
-                    const MethodSettings& settings, NetWorkspace& workspace, uint64_t seed) {
+MethodRun RunMethod(Method method, const BenchPair& pair, const PreparedTarget& target,
+                    const Registrar& registrar, const MethodSettings& settings,
+                    NetWorkspace& workspace, uint64_t seed) {
   try {
     switch (method) {
-      case Method::kR3pm: return RunR3pm(false, pair, target, registrar, settings, workspace, seed);
-      case Method::kR3pmGicp: return RunR3pm(true, pair, target, registrar, settings, workspace, seed);
-      case Method::kIcp: return RunFromIdentity(FineMethod::kIcp, pair, target, settings, seed);
-      case Method::kGicp: return RunFromIdentity(FineMethod::kGicp, pair, target, settings, seed);
-      case Method::kFpfhGicp: return RunFpfhGicp(pair, target, settings, seed);
+      case Method::kR3pm:
+        return RunR3pm(false, pair, target, registrar, settings, workspace, seed);
+      case Method::kR3pmGicp:
+        return RunR3pm(true, pair, target, registrar, settings, workspace, seed);
+      case Method::kIcp:
+        return RunFromIdentity(FineMethod::kIcp, pair, target, settings, seed);
+      case Method::kGicp:
+        return RunFromIdentity(FineMethod::kGicp, pair, target, settings, seed);
+      case Method::kFpfhGicp:
+        return RunFpfhGicp(pair, target, settings, seed);
     }
   } catch (const std::exception& e) {
     MethodRun failed;

@@ -41,10 +41,10 @@ struct MethodSettings {
 
 // The CAD side of one pair.
 struct PreparedTarget {
-  std::shared_ptr<const CadModel> cad;          // for r3pm (network features cached)
-  std::shared_ptr<const FineTarget> fine;       // GICP/ICP target (covariances cached)
-  std::shared_ptr<const FpfhTarget> fpfh;       // only when fpfh+gicp runs
-  KdTree tree;                                  // on the full target, for the scores
+  std::shared_ptr<const CadModel> cad;     // for r3pm (network features cached)
+  std::shared_ptr<const FineTarget> fine;  // GICP/ICP target (covariances cached)
+  std::shared_ptr<const FpfhTarget> fpfh;  // only when fpfh+gicp runs
+  KdTree tree;                             // on the full target, for the scores
 };
 
 PreparedTarget PrepareTarget(const BenchPair& pair, const std::vector<Method>& methods,
@@ -71,7 +71,7 @@ struct MethodRun {
 
 // `workspace` is reused across pairs, as a server worker reuses its own.
 MethodRun RunMethod(Method method, const BenchPair& pair, const PreparedTarget& target,
-                    const Registrar& registrar, const MethodSettings& settings, NetWorkspace& workspace,
-                    uint64_t seed);
+                    const Registrar& registrar, const MethodSettings& settings,
+                    NetWorkspace& workspace, uint64_t seed);
 
 }  // namespace r3pm::bench

@@ -21,7 +21,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 [[noreturn]] void Bad(const fs::path& manifest, const std::string& where, const std::string& what) {
-  throw Error(ErrorCode::kInvalidArgument, "manifest " + manifest.string() + ": " + where + ": " + what);
+  throw Error(ErrorCode::kInvalidArgument,
+              "manifest " + manifest.string() + ": " + where + ": " + what);
 }
 
 Eigen::Matrix4d PoseFromConf(const fs::path& conf, const fs::path& scan, const fs::path& manifest,
@@ -47,10 +48,12 @@ Eigen::Matrix4d PoseFromConf(const fs::path& conf, const fs::path& scan, const f
 }
 
 Eigen::Matrix4d PoseFromMatrix(const json& m, const fs::path& manifest, const std::string& where) {
-  if (!m.is_array() || m.size() != 16) Bad(manifest, where, "'matrix' must hold 16 numbers, row-major");
+  if (!m.is_array() || m.size() != 16)
+    Bad(manifest, where, "'matrix' must hold 16 numbers, row-major");
   Eigen::Matrix4d pose;
   for (int i = 0; i < 16; ++i) {
-    if (!m[static_cast<size_t>(i)].is_number()) Bad(manifest, where, "'matrix' entry " + std::to_string(i) + " is not a number");
+    if (!m[static_cast<size_t>(i)].is_number())
+      Bad(manifest, where, "'matrix' entry " + std::to_string(i) + " is not a number");
     pose(i / 4, i % 4) = m[static_cast<size_t>(i)].get<double>();
   }
   const Eigen::Matrix3d r = pose.topLeftCorner<3, 3>();
@@ -60,8 +63,8 @@ Eigen::Matrix4d PoseFromMatrix(const json& m, const fs::path& manifest, const st
   return pose;
 }
 
-std::string Text(const json& entry, const char* key, const fs::path& manifest, const std::string& where,
-                 const std::string& fallback = {}) {
+std::string Text(const json& entry, const char* key, const fs::path& manifest,
+                 const std::string& where, const std::string& fallback = {}) {
   if (!entry.contains(key)) {
     if (fallback.empty()) Bad(manifest, where, std::string("missing '") + key + "'");
     return fallback;
@@ -87,15 +90,17 @@ Manifest ReadManifest(const fs::path& path) {
   try {
     j = json::parse(in);
   } catch (const json::exception& e) {
-    throw Error(ErrorCode::kInvalidArgument, "manifest " + path.string() + " is not valid JSON: " + e.what());
+    throw Error(ErrorCode::kInvalidArgument,
+                "manifest " + path.string() + " is not valid JSON: " + e.what());
   }
   if (!j.is_object()) Bad(path, "top level", "must be an object");
   Manifest m;
   m.name = Text(j, "name", path, "top level");
   m.root = path.parent_path() / Text(j, "root", path, "top level", ".");
   if (!fs::is_directory(m.root))
-    throw Error(ErrorCode::kNotFound, "manifest " + path.string() + ": data directory " + m.root.string() +
-                                          " is not there (development data is not shipped with R3PM)");
+    throw Error(ErrorCode::kNotFound,
+                "manifest " + path.string() + ": data directory " + m.root.string() +
+                    " is not there (development data is not shipped with R3PM)");
   if (!j.contains("pairs") || !j["pairs"].is_array() || j["pairs"].empty())
     Bad(path, "top level", "'pairs' must be a non-empty array");
   for (size_t i = 0; i < j["pairs"].size(); ++i) {
@@ -114,15 +119,19 @@ Manifest ReadManifest(const fs::path& path) {
       Bad(path, where, err.what());
     }
     const std::string centring = Text(e, "centring", path, where, "cad-centroid");
-    if (centring == "cad-centroid") entry.centring = Centring::kCadCentroid;
-    else if (centring == "transform") entry.centring = Centring::kTransform;
-    else Bad(path, where, "'centring' must be cad-centroid or transform, not '" + centring + "'");
+    if (centring == "cad-centroid")
+      entry.centring = Centring::kCadCentroid;
+    else if (centring == "transform")
+      entry.centring = Centring::kTransform;
+    else
+      Bad(path, where, "'centring' must be cad-centroid or transform, not '" + centring + "'");
     if (!e.contains("poses") || !e["poses"].is_array() || e["poses"].empty())
       Bad(path, where, "'poses' must be a non-empty array");
     for (size_t k = 0; k < e["poses"].size(); ++k) {
       const json& p = e["poses"][k];
       const std::string pw = where + ".poses[" + std::to_string(k) + "]";
-      if (p.is_object() && p.contains("matrix")) entry.poses.push_back(PoseFromMatrix(p["matrix"], path, pw));
+      if (p.is_object() && p.contains("matrix"))
+        entry.poses.push_back(PoseFromMatrix(p["matrix"], path, pw));
       else if (p.is_object() && p.contains("file")) {
         try {
           entry.poses.push_back(ReadTransform(m.root / Text(p, "file", path, pw)));
@@ -130,15 +139,21 @@ Manifest ReadManifest(const fs::path& path) {
           Bad(path, pw, err.what());
         }
       } else if (p.is_object() && p.contains("bun_conf"))
-        entry.poses.push_back(PoseFromConf(m.root / Text(p, "bun_conf", path, pw), entry.scan, path, pw));
-      else Bad(path, pw, "must be {\"matrix\": [16 numbers]}, {\"file\": 4x4 text file} or {\"bun_conf\": FILE}");
+        entry.poses.push_back(
+            PoseFromConf(m.root / Text(p, "bun_conf", path, pw), entry.scan, path, pw));
+      else
+        Bad(path, pw,
+            "must be {\"matrix\": [16 numbers]}, {\"file\": 4x4 text file} or {\"bun_conf\": "
+            "FILE}");
     }
     if (e.contains("symmetry_axis") && !e["symmetry_axis"].is_null()) {
       const json& a = e["symmetry_axis"];
-      if (!a.is_array() || a.size() != 3 || !a[0].is_number() || !a[1].is_number() || !a[2].is_number())
+      if (!a.is_array() || a.size() != 3 || !a[0].is_number() || !a[1].is_number() ||
+          !a[2].is_number())
         Bad(path, where, "'symmetry_axis' must be [x, y, z] or null");
       Eigen::Vector3d axis(a[0].get<double>(), a[1].get<double>(), a[2].get<double>());
-      if (!axis.allFinite() || axis.norm() < 1e-9) Bad(path, where, "'symmetry_axis' must be a non-zero vector");
+      if (!axis.allFinite() || axis.norm() < 1e-9)
+        Bad(path, where, "'symmetry_axis' must be a non-zero vector");
       entry.symmetry_axis = axis.normalized();
     }
     m.entries.push_back(std::move(entry));
@@ -160,7 +175,8 @@ std::vector<BenchPair> MakeP3Pairs(const Manifest& manifest, const P3Settings& s
     PointCloud scan = ReadPointCloud(e.scan);
     DropNonFinite(scan);
     if (cad.size() < 16 || scan.size() < 16)
-      throw Error(ErrorCode::kInvalidArgument, "P3 pair " + e.scan.string() + ": too few finite points");
+      throw Error(ErrorCode::kInvalidArgument,
+                  "P3 pair " + e.scan.string() + ": too few finite points");
     // Into the CAD model's unit sphere; the scan goes to CAD units first.
     const Similarity normalize = UnitSphereNormalization(cad.points);
     const double to_cad = UnitScale(e.scan_unit, e.cad_unit);
@@ -178,12 +194,14 @@ std::vector<BenchPair> MakeP3Pairs(const Manifest& manifest, const P3Settings& s
     for (size_t s = 0; s < seeds.size(); ++s) {
       Rng rng(PairSeed(seeds[s], i));
       const auto angle = [&] {
-        return static_cast<double>(rng.UniformInt(0, static_cast<int64_t>(settings.max_rotation_deg)));
+        return static_cast<double>(
+            rng.UniformInt(0, static_cast<int64_t>(settings.max_rotation_deg)));
       };
       const double ax = angle(), ay = angle(), az = angle();
       Eigen::Matrix4d move = Eigen::Matrix4d::Identity();
       move.topLeftCorner<3, 3>() = EulerRotation(ax, ay, az);
-      for (int k = 0; k < 3; ++k) move(k, 3) = rng.Uniform(-settings.max_translation, settings.max_translation);
+      for (int k = 0; k < 3; ++k)
+        move(k, 3) = rng.Uniform(-settings.max_translation, settings.max_translation);
       BenchPair b;
       b.shape = e.scan.filename().string();
       b.name = b.shape + "#" + std::to_string(seeds[s]);
@@ -192,8 +210,10 @@ std::vector<BenchPair> MakeP3Pairs(const Manifest& manifest, const P3Settings& s
       b.target = target;
       // The source is `move` after pose 0; alternative pose k maps it by pose_k pose_0^-1 move^-1.
       const Eigen::Matrix4d undo = InverseRigid(move);
-      for (const auto& pose : e.poses) b.ground_truth.push_back(normalized_pose(pose) * InverseRigid(pose0) * undo);
-      b.initial_rotation_deg = RotationErrorDeg(Eigen::Matrix3d::Identity(), move.topLeftCorner<3, 3>());
+      for (const auto& pose : e.poses)
+        b.ground_truth.push_back(normalized_pose(pose) * InverseRigid(pose0) * undo);
+      b.initial_rotation_deg =
+          RotationErrorDeg(Eigen::Matrix3d::Identity(), move.topLeftCorner<3, 3>());
       b.centring = e.centring;
       b.symmetry_axis = e.symmetry_axis;
       pairs.push_back(std::move(b));

@@ -19,7 +19,7 @@ struct ManifestEntry {
   LengthUnit scan_unit = LengthUnit::kMillimetre;
   LengthUnit cad_unit = LengthUnit::kMillimetre;
   Centring centring = Centring::kCadCentroid;
-  std::vector<Eigen::Matrix4d> poses;  // scan -> CAD, in CAD units; at least one
+  std::vector<Eigen::Matrix4d> poses;            // scan -> CAD, in CAD units; at least one
   std::optional<Eigen::Vector3d> symmetry_axis;  // CAD frame, unit length
 };
 
@@ -43,8 +43,8 @@ Manifest ReadManifest(const std::filesystem::path& path);
 Eigen::Matrix4d StanfordConfPose(const Eigen::Vector3d& t, const Eigen::Vector4d& q_xyzw);
 
 struct P3Settings {
-  double max_rotation_deg = 45.0;    // perturbation of the ground-truth pose
-  double max_translation = 0.5;      // unit-sphere units
+  double max_rotation_deg = 45.0;      // perturbation of the ground-truth pose
+  double max_translation = 0.5;        // unit-sphere units
   Eigen::Index target_points = 16384;  // CAD surface sample the methods and scores use
 };
 

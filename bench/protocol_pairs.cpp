@@ -19,26 +19,31 @@ uint64_t PairSeed(uint64_t seed, size_t shape_index) {
 std::vector<BenchPair> MakeProtocolPairs(const ShapePool& pool, const ProtocolRequest& request) {
   if (pool.empty()) throw Error(ErrorCode::kInvalidArgument, "no shapes to make pairs from");
   if (request.seeds.empty()) throw Error(ErrorCode::kInvalidArgument, "no seeds given");
-  const size_t shapes = request.limit < 0 ? pool.size()
-                                          : std::min(pool.size(), static_cast<size_t>(request.limit));
+  const size_t shapes =
+      request.limit < 0 ? pool.size() : std::min(pool.size(), static_cast<size_t>(request.limit));
   std::vector<BenchPair> pairs;
   pairs.reserve(shapes * request.seeds.size());
   // P2 and P4 register a scan to the CAD part; P1 and P1-partial are cloud-to-cloud by definition.
   std::vector<std::shared_ptr<const TriangleMesh>> meshes(shapes);
-  if (request.settings.protocol == PairProtocol::kP2 || request.settings.protocol == PairProtocol::kP4)
+  if (request.settings.protocol == PairProtocol::kP2 ||
+      request.settings.protocol == PairProtocol::kP4)
     for (size_t i = 0; i < shapes; ++i)
-      if (!pool.shapes()[i].mesh.empty()) meshes[i] = std::make_shared<const TriangleMesh>(pool.shapes()[i].mesh);
+      if (!pool.shapes()[i].mesh.empty())
+        meshes[i] = std::make_shared<const TriangleMesh>(pool.shapes()[i].mesh);
   // Once per shape: every seed's pair of it shares the same symmetries.
   std::vector<SelfSymmetry> symmetries(shapes);
   if (request.part_symmetries)
-    ParallelFor(static_cast<std::ptrdiff_t>(shapes), request.threads, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
-      for (std::ptrdiff_t i = begin; i < end; ++i)
-        symmetries[static_cast<size_t>(i)] = FindSelfSymmetries(pool.shapes()[static_cast<size_t>(i)].surface);
-    });
+    ParallelFor(static_cast<std::ptrdiff_t>(shapes), request.threads,
+                [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+                  for (std::ptrdiff_t i = begin; i < end; ++i)
+                    symmetries[static_cast<size_t>(i)] =
+                        FindSelfSymmetries(pool.shapes()[static_cast<size_t>(i)].surface);
+                });
   for (size_t s = 0; s < request.seeds.size(); ++s) {
     for (size_t i = 0; i < shapes; ++i) {
       const PoolShape& shape = pool.shapes()[i];
-      RegistrationPair pair = MakePair(shape.view(), request.settings, PairSeed(request.seeds[s], i));
+      RegistrationPair pair =
+          MakePair(shape.view(), request.settings, PairSeed(request.seeds[s], i));
       BenchPair b;
       b.name = shape.name + "#" + std::to_string(request.seeds[s]);
       b.shape = shape.name;

@@ -8,7 +8,9 @@ namespace {
 
 using Json = nlohmann::ordered_json;  // keys in the documented order
 
-Json Optional(const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); }
+Json Optional(const std::optional<double>& v) {
+  return v ? Json(*v) : Json(nullptr);
+}
 
 std::string Fixed(double v, int digits) {
   std::ostringstream s;
@@ -16,25 +18,27 @@ std::string Fixed(double v, int digits) {
   return s.str();
 }
 
-std::string Fixed(const std::optional<double>& v, int digits) { return v ? Fixed(*v, digits) : "n/a"; }
+std::string Fixed(const std::optional<double>& v, int digits) {
+  return v ? Fixed(*v, digits) : "n/a";
+}
 
 }  // namespace
 
 nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodReport>& methods,
-                      const std::vector<PairScore>& scores) {
+                              const std::vector<PairScore>& scores) {
   Json j = {{"protocol", info.protocol},
-                      {"pairs", info.pairs},
-                      {"seeds", info.seeds},
-                      {"data", info.data},
-                      {"model", info.model},
-                      {"model_version", info.model_version},
-                      {"max_rotation_deg", info.max_rotation_deg},
-                      {"threads", info.threads},
-                      {"network_points", info.network_points},
-                      {"wall_s", info.wall_s},
-                      {"command", info.command},
-                      {"symmetric_pairs", info.symmetric_pairs},
-                      {"std_over", info.seeds >= 2 ? "seeds" : "pairs"}};
+            {"pairs", info.pairs},
+            {"seeds", info.seeds},
+            {"data", info.data},
+            {"model", info.model},
+            {"model_version", info.model_version},
+            {"max_rotation_deg", info.max_rotation_deg},
+            {"threads", info.threads},
+            {"network_points", info.network_points},
+            {"wall_s", info.wall_s},
+            {"command", info.command},
+            {"symmetric_pairs", info.symmetric_pairs},
+            {"std_over", info.seeds >= 2 ? "seeds" : "pairs"}};
   Json& out = j["methods"] = Json::object();
   for (const auto& [name, m] : methods) {
     out[name] = {{"rre_mean", m.rre_mean},
@@ -108,47 +112,60 @@ std::string ToMarkdown(const RunInfo& info, const std::vector<MethodReport>& met
   else
     poses << "rotations up to " << info.max_rotation_deg << "°";
   std::ostringstream md;
-  md << "Protocol **" << info.protocol << "**, " << info.pairs << " pairs (" << info.seeds << " seed"
-     << (info.seeds == 1 ? "" : "s") << "), " << poses.str() << ", data `" << info.data
-     << "`, model `" << info.model_version << "`, " << info.threads << " thread(s); " << info.symmetric_pairs
+  md << "Protocol **" << info.protocol << "**, " << info.pairs << " pairs (" << info.seeds
+     << " seed" << (info.seeds == 1 ? "" : "s") << "), " << poses.str() << ", data `" << info.data
+     << "`, model `" << info.model_version << "`, " << info.threads << " thread(s); "
+     << info.symmetric_pairs
      << " pair(s) of parts with verified self-symmetries, scored against each valid pose.\n\n";
-  md << "| method | RRE ° mean ± std | RRE ° median | RTE mean ± std | Chamfer | fitness / RMSE (τ 0.5) | "
-        "fitness / RMSE (tight τ) | success | success, generated pose only | sym. success | time ms median / p90 | "
+  md << "| method | RRE ° mean ± std | RRE ° median | RTE mean ± std | Chamfer | fitness / RMSE (τ "
+        "0.5) | "
+        "fitness / RMSE (tight τ) | success | success, generated pose only | sym. success | time "
+        "ms median / p90 | "
         "stages (median ms) |\n";
   md << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& [name, m] : methods) {
     std::string stages;
-    for (const auto& [stage, ms] : m.stage_ms) stages += (stages.empty() ? "" : ", ") + stage + " " + Fixed(ms, 1);
+    for (const auto& [stage, ms] : m.stage_ms)
+      stages += (stages.empty() ? "" : ", ") + stage + " " + Fixed(ms, 1);
     md << "| " << name << " | " << Fixed(m.rre_mean, 2) << " ± " << Fixed(m.rre_std, 2) << " | "
-       << Fixed(m.rre_median, 2) << " | " << Fixed(m.rte_mean, 3) << " ± " << Fixed(m.rte_std, 3) << " | "
-       << Fixed(m.chamfer_mean, 4) << " | " << Fixed(m.fitness_loose, 3) << " / " << Fixed(m.inlier_rmse_loose, 4)
-       << " | " << Fixed(m.fitness_tight, 3) << " / " << Fixed(m.inlier_rmse_tight, 4) << " | "
-       << Fixed(100 * m.success_rate, 1) << " % | " << Fixed(100 * m.generated_pose_success_rate, 1) << " % | "
-       << Fixed(100 * m.symmetric_success_rate, 1) << " % | "
-       << Fixed(m.time_ms_median, 1) << " / " << Fixed(m.time_ms_p90, 1) << " | " << stages << " |\n";
+       << Fixed(m.rre_median, 2) << " | " << Fixed(m.rte_mean, 3) << " ± " << Fixed(m.rte_std, 3)
+       << " | " << Fixed(m.chamfer_mean, 4) << " | " << Fixed(m.fitness_loose, 3) << " / "
+       << Fixed(m.inlier_rmse_loose, 4) << " | " << Fixed(m.fitness_tight, 3) << " / "
+       << Fixed(m.inlier_rmse_tight, 4) << " | " << Fixed(100 * m.success_rate, 1) << " % | "
+       << Fixed(100 * m.generated_pose_success_rate, 1) << " % | "
+       << Fixed(100 * m.symmetric_success_rate, 1) << " % | " << Fixed(m.time_ms_median, 1) << " / "
+       << Fixed(m.time_ms_p90, 1) << " | " << stages << " |\n";
   }
   bool verdicts = false;
   for (const auto& [name, m] : methods) verdicts = verdicts || m.verdict_pairs > 0;
   if (verdicts) {
-    md << "\n| method | time ms p95 | aligned and correct | false accepts (of aligned) | ambiguous | rejected | "
+    md << "\n| method | time ms p95 | aligned and correct | false accepts (of aligned) | ambiguous "
+          "| rejected | "
           "wrong part rejected |\n|---|---|---|---|---|---|---|\n";
     for (const auto& [name, m] : methods) {
       if (m.verdict_pairs == 0) continue;
-      md << "| " << name << " | " << Fixed(m.time_ms_p95, 1) << " | " << Fixed(100 * m.aligned_correct, 1) << " % | "
-         << Fixed(100 * m.false_accepts, 1) << " % | " << Fixed(100 * m.ambiguous, 1) << " % | "
-         << Fixed(100 * m.rejected, 1) << " % | "
+      md << "| " << name << " | " << Fixed(m.time_ms_p95, 1) << " | "
+         << Fixed(100 * m.aligned_correct, 1) << " % | " << Fixed(100 * m.false_accepts, 1)
+         << " % | " << Fixed(100 * m.ambiguous, 1) << " % | " << Fixed(100 * m.rejected, 1)
+         << " % | "
          << (m.wrong_part_pairs > 0 ? Fixed(100 * m.wrong_part_rejected, 1) + " % (" +
                                           std::to_string(m.wrong_part_pairs) + ")"
                                     : std::string("not run"))
          << " |\n";
     }
   }
-  md << "\nSuccess: RRE < 5° and RTE < 0.05 (unit-sphere units) against the closest valid pose: the generated "
-        "one, and those the part's verified self-symmetries make identical (a turned part by its axis). "
-        "Success, generated pose only: against the generated pose alone, as if no part were symmetric. "
-        "Symmetric success: Chamfer under the estimate ≤ 1.1 × Chamfer under the ground truth + 0.005; it is "
-        "generous on partial data, where wrong poses can fit better than the true one. RRE alone misleads on "
-        "symmetric shapes: a rotation about a symmetry axis is a correct registration with a large RRE. "
+  md << "\nSuccess: RRE < 5° and RTE < 0.05 (unit-sphere units) against the closest valid pose: "
+        "the generated "
+        "one, and those the part's verified self-symmetries make identical (a turned part by its "
+        "axis). "
+        "Success, generated pose only: against the generated pose alone, as if no part were "
+        "symmetric. "
+        "Symmetric success: Chamfer under the estimate ≤ 1.1 × Chamfer under the ground truth + "
+        "0.005; it is "
+        "generous on partial data, where wrong poses can fit better than the true one. RRE alone "
+        "misleads on "
+        "symmetric shapes: a rotation about a symmetry axis is a correct registration with a large "
+        "RRE. "
         "RMSE is the mean over pairs with at least one inlier (n/a: none had one).\n";
   return md.str();
 }

@@ -25,7 +25,7 @@ struct MethodReport {
 };
 
 nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodReport>& methods,
-                      const std::vector<PairScore>& scores);
+                              const std::vector<PairScore>& scores);
 std::string ToMarkdown(const RunInfo& info, const std::vector<MethodReport>& methods);
 
 }  // namespace r3pm::bench

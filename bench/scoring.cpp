@@ -56,12 +56,13 @@ double SeedStd(const std::vector<PairScore>& scores, int seeds, double PairScore
 TruthFit GroundTruthFit(const BenchPair& pair, const KdTree& target_tree) {
   const Points aligned = TransformPoints(pair.ground_truth.front(), pair.source);
   return {EvaluateAlignment(aligned, pair.target, target_tree, kLooseTau).chamfer,
-          EvaluateAlignment(aligned, pair.target, target_tree, kTightTauFraction * BoundingBoxDiagonal(pair.target))
+          EvaluateAlignment(aligned, pair.target, target_tree,
+                            kTightTauFraction * BoundingBoxDiagonal(pair.target))
               .fitness};
 }
 
-PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, const TruthFit& truth, const MethodRun& run,
-                    Method method) {
+PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, const TruthFit& truth,
+                    const MethodRun& run, Method method) {
   PairScore s;
   s.pair = pair.name;
   s.method = ToString(method);
@@ -85,11 +86,14 @@ PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, const Trut
   const auto pose_error = [&](const Eigen::Matrix4d& gt, bool by_axis) {
     const Eigen::Matrix3d r_gt = gt.topLeftCorner<3, 3>(), r_est = est.topLeftCorner<3, 3>();
     // A turned part is right whenever its axis is: compare the axis seen from the source.
-    const double rre = by_axis ? AngleDeg(r_gt.transpose() * *pair.symmetry_axis, r_est.transpose() * *pair.symmetry_axis)
+    const double rre = by_axis ? AngleDeg(r_gt.transpose() * *pair.symmetry_axis,
+                                          r_est.transpose() * *pair.symmetry_axis)
                                : RotationErrorDeg(r_gt, r_est);
-    const double rte = pair.centring == Centring::kCadCentroid
-                           ? (TransformPoint(InverseRigid(gt), centre) - TransformPoint(InverseRigid(est), centre)).norm()
-                           : TranslationError(gt.topRightCorner<3, 1>(), est.topRightCorner<3, 1>());
+    const double rte =
+        pair.centring == Centring::kCadCentroid
+            ? (TransformPoint(InverseRigid(gt), centre) - TransformPoint(InverseRigid(est), centre))
+                  .norm()
+            : TranslationError(gt.topRightCorner<3, 1>(), est.topRightCorner<3, 1>());
     return std::pair{rre, rte};
   };
   bool first = true;
@@ -99,11 +103,12 @@ PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, const Trut
     first = false;
   }
   const auto [generated_rre, generated_rte] = pose_error(pair.ground_truth.front(), false);
-  s.generated_pose_success = run.error.empty() && generated_rre < kSuccessRreDeg && generated_rte < kSuccessRte;
+  s.generated_pose_success =
+      run.error.empty() && generated_rre < kSuccessRreDeg && generated_rte < kSuccessRte;
   const Points aligned = TransformPoints(est, pair.source);
   const AlignmentQuality loose = EvaluateAlignment(aligned, pair.target, target_tree, kLooseTau);
-  const AlignmentQuality tight =
-      EvaluateAlignment(aligned, pair.target, target_tree, kTightTauFraction * BoundingBoxDiagonal(pair.target));
+  const AlignmentQuality tight = EvaluateAlignment(
+      aligned, pair.target, target_tree, kTightTauFraction * BoundingBoxDiagonal(pair.target));
   s.chamfer = loose.chamfer;
   s.fitness_loose = loose.fitness;
   s.inlier_rmse_loose = loose.inlier_rmse;
@@ -140,10 +145,14 @@ MethodSummary Summarize(const std::vector<PairScore>& scores, int seeds) {
     chamfer.push_back(s.chamfer);
     fl.push_back(s.fitness_loose);
     ft.push_back(s.fitness_tight);
-    if (s.inlier_rmse_loose) rl.push_back(*s.inlier_rmse_loose);
-    else ++m.rmse_undefined_loose;
-    if (s.inlier_rmse_tight) rt.push_back(*s.inlier_rmse_tight);
-    else ++m.rmse_undefined_tight;
+    if (s.inlier_rmse_loose)
+      rl.push_back(*s.inlier_rmse_loose);
+    else
+      ++m.rmse_undefined_loose;
+    if (s.inlier_rmse_tight)
+      rt.push_back(*s.inlier_rmse_tight);
+    else
+      ++m.rmse_undefined_tight;
     time.push_back(s.time_ms);
     for (const auto& st : s.stages) stages[st.stage].push_back(st.ms);
     ok += s.success;
@@ -163,19 +172,25 @@ MethodSummary Summarize(const std::vector<PairScore>& scores, int seeds) {
   if (!rt.empty()) m.inlier_rmse_tight = Mean(rt);
   m.success_rate = static_cast<double>(ok) / static_cast<double>(scores.size());
   m.symmetric_success_rate = static_cast<double>(sym_ok) / static_cast<double>(scores.size());
-  m.generated_pose_success_rate = static_cast<double>(generated_ok) / static_cast<double>(scores.size());
+  m.generated_pose_success_rate =
+      static_cast<double>(generated_ok) / static_cast<double>(scores.size());
   m.time_ms_median = Percentile(time, 50);
   m.time_ms_p90 = Percentile(time, 90);
   m.time_ms_p95 = Percentile(time, 95);
   if (m.verdict_pairs > 0) {
-    const auto share = [&](int n) { return static_cast<double>(n) / static_cast<double>(m.verdict_pairs); };
+    const auto share = [&](int n) {
+      return static_cast<double>(n) / static_cast<double>(m.verdict_pairs);
+    };
     m.aligned_correct = share(aligned_correct);
     m.ambiguous = share(ambiguous);
     m.rejected = share(rejected);
-    m.false_accepts = aligned > 0 ? static_cast<double>(aligned - aligned_correct) / static_cast<double>(aligned) : 0;
+    m.false_accepts =
+        aligned > 0 ? static_cast<double>(aligned - aligned_correct) / static_cast<double>(aligned)
+                    : 0;
   }
   if (m.wrong_part_pairs > 0)
-    m.wrong_part_rejected = static_cast<double>(wrong_part_rejected) / static_cast<double>(m.wrong_part_pairs);
+    m.wrong_part_rejected =
+        static_cast<double>(wrong_part_rejected) / static_cast<double>(m.wrong_part_pairs);
   for (const auto& [stage, v] : stages) m.stage_ms[stage] = Percentile(v, 50);
   return m;
 }

@@ -26,7 +26,7 @@ struct PairScore {
   double chamfer = 0;
   double fitness_loose = 0, fitness_tight = 0;
   std::optional<double> inlier_rmse_loose, inlier_rmse_tight;  // empty: no inliers
-  bool success = false;            // RRE < 5 deg and RTE < 0.05
+  bool success = false;                                        // RRE < 5 deg and RTE < 0.05
   bool symmetric_success = false;  // Chamfer <= 1.1 x Chamfer(ground truth) + 0.005
   // Success against the generated pose alone (the first ground truth, full
   // rotation), as if the part had no symmetry: the figure before valid poses were listed.
@@ -53,8 +53,8 @@ struct TruthFit {
 };
 TruthFit GroundTruthFit(const BenchPair& pair, const KdTree& target_tree);
 
-PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, const TruthFit& truth, const MethodRun& run,
-                    Method method);
+PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, const TruthFit& truth,
+                    const MethodRun& run, Method method);
 
 struct MethodSummary {
   int pairs = 0, errors = 0;
@@ -68,7 +68,8 @@ struct MethodSummary {
   // Verdicts, over pairs that have one (r3pm methods): shares of all pairs,
   // false accepts as a share of the aligned verdicts.
   int verdict_pairs = 0, wrong_part_pairs = 0;
-  double aligned_correct = 0, false_accepts = 0, ambiguous = 0, rejected = 0, wrong_part_rejected = 0;
+  double aligned_correct = 0, false_accepts = 0, ambiguous = 0, rejected = 0,
+         wrong_part_rejected = 0;
 };
 
 // std is over the per-seed means when there are 2+ seeds (the paper's +-), else over pairs.

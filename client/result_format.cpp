@@ -3,7 +3,6 @@
 #include <google/protobuf/util/json_util.h>
 
 #include <cctype>
-
 #include <cstdio>
 #include <sstream>
 
@@ -36,8 +35,9 @@ std::string Fixed(double value, int decimals) {
 std::string SymmetryText(const v1::CadModelInfo& m) {
   std::ostringstream out;
   if (m.turned_axis_size() == 3) {
-    out << "turned about (" << Fixed(m.turned_axis(0), 3) << ", " << Fixed(m.turned_axis(1), 3) << ", "
-        << Fixed(m.turned_axis(2), 3) << ")" << (m.symmetry_rotations() >= 2 ? " and end for end" : "");
+    out << "turned about (" << Fixed(m.turned_axis(0), 3) << ", " << Fixed(m.turned_axis(1), 3)
+        << ", " << Fixed(m.turned_axis(2), 3) << ")"
+        << (m.symmetry_rotations() >= 2 ? " and end for end" : "");
   } else if (m.symmetry_rotations() == 0) {
     out << "symmetry not determined";
   } else if (m.symmetry_rotations() == 1) {

@@ -8,8 +8,8 @@
 
 #include <chrono>
 #include <cstdint>
-#include <optional>
 #include <functional>
+#include <optional>
 
 #include "r3pm/common/types.h"
 #include "r3pm/v1/registration.grpc.pb.h"

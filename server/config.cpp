@@ -65,9 +65,10 @@ std::optional<ServerConfig> ParseServerConfig(int argc, char** argv, int* exit_c
                  "Threads one registration may use")
       ->envname("R3PM_THREADS_PER_REQUEST")
       ->check(CLI::Range(1, 256));
-  app.add_option("--hypothesis-budget-ms", config.hypothesis_budget_ms,
-                 "Time a registration probes pose hypotheses, unless the request sets its own (a slower "
-                 "machine needs more for the same accuracy; the call's deadline caps it)")
+  app.add_option(
+         "--hypothesis-budget-ms", config.hypothesis_budget_ms,
+         "Time a registration probes pose hypotheses, unless the request sets its own (a slower "
+         "machine needs more for the same accuracy; the call's deadline caps it)")
       ->envname("R3PM_HYPOTHESIS_BUDGET_MS")
       ->check(CLI::Range(0.0, 60000.0))
       ->capture_default_str();

@@ -3,7 +3,6 @@
 // R3PM_* environment-variable override, every default usable out of the box.
 
 #include <chrono>
-
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -22,12 +21,12 @@ struct ServerConfig {
   // CAD ids and traffic, so exposing them is the operator's choice (the container
   // image sets 0.0.0.0:9464).
   std::string metrics_address = "127.0.0.1:9464";
-  std::filesystem::path model;           // weights file
-  bool model_given = false;              // false: the shipped default, fallback allowed
-  std::filesystem::path cad_dir;         // CAD library directory
-  std::optional<LengthUnit> cad_unit;    // unit of CAD files without a units.txt
-  int workers = 0;                       // pipeline threads; 0 = one per core
-  int threads_per_request = 1;           // thread budget of one registration
+  std::filesystem::path model;         // weights file
+  bool model_given = false;            // false: the shipped default, fallback allowed
+  std::filesystem::path cad_dir;       // CAD library directory
+  std::optional<LengthUnit> cad_unit;  // unit of CAD files without a units.txt
+  int workers = 0;                     // pipeline threads; 0 = one per core
+  int threads_per_request = 1;         // thread budget of one registration
   // Probing time of a registration that does not set its own (HypothesisSettings).
   double hypothesis_budget_ms = HypothesisSettings{}.budget_ms;
   int max_inflight = 0;                  // 0 = 4 x workers
@@ -37,11 +36,11 @@ struct ServerConfig {
   // ended (DEADLINE_EXCEEDED): a stalled client cannot hold memory or a call open.
   std::chrono::milliseconds upload_idle_timeout{5000};
   std::chrono::milliseconds upload_time_limit{30000};
-  int max_uploads_per_peer = 64;         // calls one client address may have open
-  double shutdown_grace_s = 10.0;        // drain time for in-flight requests
-  int keepalive_time_s = 30;             // server pings an idle connection this often
-  int keepalive_timeout_s = 10;          // and drops it if the ping is not answered
-  int min_client_ping_interval_s = 10;   // clients may ping no more often than this
+  int max_uploads_per_peer = 64;        // calls one client address may have open
+  double shutdown_grace_s = 10.0;       // drain time for in-flight requests
+  int keepalive_time_s = 30;            // server pings an idle connection this often
+  int keepalive_timeout_s = 10;         // and drops it if the ping is not answered
+  int min_client_ping_interval_s = 10;  // clients may ping no more often than this
   // Transport security (see deploy/SECURITY.md). Empty paths: plaintext.
   std::filesystem::path tls_cert;       // PEM certificate chain of the server; with tls_key: TLS
   std::filesystem::path tls_key;        // PEM private key of tls_cert

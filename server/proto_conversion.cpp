@@ -73,17 +73,22 @@ v1::HypothesisSource ToProto(HypothesisSource source) {
 
 v1::VerdictStatus ToProto(VerdictStatus status) {
   switch (status) {
-    case VerdictStatus::kAligned: return v1::VERDICT_STATUS_ALIGNED;
-    case VerdictStatus::kAmbiguous: return v1::VERDICT_STATUS_AMBIGUOUS;
-    case VerdictStatus::kRejected: return v1::VERDICT_STATUS_REJECTED;
+    case VerdictStatus::kAligned:
+      return v1::VERDICT_STATUS_ALIGNED;
+    case VerdictStatus::kAmbiguous:
+      return v1::VERDICT_STATUS_AMBIGUOUS;
+    case VerdictStatus::kRejected:
+      return v1::VERDICT_STATUS_REJECTED;
   }
   return v1::VERDICT_STATUS_UNSPECIFIED;
 }
 
-HypothesisSettings HypothesesFromProto(const v1::HypothesisOptions& in, HypothesisSettings settings) {
+HypothesisSettings HypothesesFromProto(const v1::HypothesisOptions& in,
+                                       HypothesisSettings settings) {
   // 0 keeps the server's default; anything else must be a finite number in range (Validate).
   const auto set = [](double v, const char* field, double& out) {
-    if (!std::isfinite(v)) BadOption(std::string("options.hypotheses.") + field + " is not a finite number");
+    if (!std::isfinite(v))
+      BadOption(std::string("options.hypotheses.") + field + " is not a finite number");
     if (v != 0) out = v;
   };
   set(in.budget_ms(), "budget_ms", settings.budget_ms);
@@ -92,7 +97,8 @@ HypothesisSettings HypothesesFromProto(const v1::HypothesisOptions& in, Hypothes
   if (in.sources_size() > 0) {
     settings.sources = SourceBit(HypothesisSource::kNetwork);
     for (int i = 0; i < in.sources_size(); ++i)
-      settings.sources |= SourceBit(SourceFromProto(in.sources(i), "options.hypotheses.sources[" + std::to_string(i) + "]"));
+      settings.sources |= SourceBit(
+          SourceFromProto(in.sources(i), "options.hypotheses.sources[" + std::to_string(i) + "]"));
   }
   return settings;
 }
@@ -161,7 +167,8 @@ RegistrationOptions OptionsFromHeader(const v1::ScanHeader& header, const CadMod
   if (in.has_sensor_position()) {
     const v1::Vector3& p = in.sensor_position();
     options.sensor_position = Eigen::Vector3d(p.x(), p.y(), p.z());
-    if (!options.sensor_position->allFinite()) BadOption("options.sensor_position contains NaN or Inf");
+    if (!options.sensor_position->allFinite())
+      BadOption("options.sensor_position contains NaN or Inf");
   }
   options.scan_to_cad_scale = UnitScale(ScanUnit(header, cad), cad.unit);
   ValidateOptions(options);

@@ -1,9 +1,10 @@
 #include "server/registration_service.h"
 
 #include <grpcpp/grpcpp.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cctype>
-#include <unistd.h>
 
 #include "r3pm/common/stopwatch.h"
 #include "r3pm/v1/status_name.h"
@@ -45,7 +46,9 @@ std::string VerdictName(v1::VerdictStatus status) {
 // HYPOTHESIS_SOURCE_PLANE_FACES -> "plane-faces".
 std::string SourceName(v1::HypothesisSource source) {
   const int index = static_cast<int>(source) - 1;
-  return index >= 0 && index < kHypothesisSourceCount ? ToString(static_cast<HypothesisSource>(index)) : "unknown";
+  return index >= 0 && index < kHypothesisSourceCount
+             ? ToString(static_cast<HypothesisSource>(index))
+             : "unknown";
 }
 
 // "ipv4:10.1.2.3:40112" -> "ipv4:10.1.2.3": one machine's connections count together.
@@ -224,8 +227,9 @@ grpc::Status RegistrationServiceImpl::Process(ScanJob& job, grpc::CallbackServer
     // The call's deadline caps the hypotheses' budget (an unset one is far off).
     const auto to_deadline = context->deadline() - std::chrono::system_clock::now();
     if (to_deadline < std::chrono::hours(1))
-      options.deadline = std::chrono::steady_clock::now() +
-                         std::chrono::duration_cast<std::chrono::steady_clock::duration>(to_deadline);
+      options.deadline =
+          std::chrono::steady_clock::now() +
+          std::chrono::duration_cast<std::chrono::steady_clock::duration>(to_deadline);
     const StageHook hook = [context](Stage stage) { CheckStillWanted(context, ToString(stage)); };
     const RegistrationResult result =
         loaded->registrar->Register(job.cloud, cad, options, &workspace, hook);
@@ -244,7 +248,8 @@ grpc::Status RegistrationServiceImpl::Process(ScanJob& job, grpc::CallbackServer
     // between workers do not matter for an estimate.
     mean_process_ms_.store(0.95 * mean_process_ms_.load() + 0.05 * result.times.total_ms);
     metrics_.ObserveFitness(result.cad_id, result.quality.fitness);
-    metrics_.ObserveVerdict(ToString(result.verdict.status), ToString(result.record.winner), result.record.hypotheses);
+    metrics_.ObserveVerdict(ToString(result.verdict.status), ToString(result.record.winner),
+                            result.record.hypotheses);
     return grpc::Status::OK;
   } catch (...) {
     return StatusFromException(std::current_exception());
@@ -260,7 +265,8 @@ void RegistrationServiceImpl::Record(const char* method, const grpc::Status& sta
   if (points > 0) metrics_.ObserveScanPoints(points);
   // A client can cause these at any rate: the metrics count each, the log samples.
   std::optional<uint64_t> suppressed = 0;
-  if (status.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) suppressed = rejection_log_.Admit();
+  if (status.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED)
+    suppressed = rejection_log_.Admit();
   if (status.error_code() == grpc::StatusCode::UNAUTHENTICATED) suppressed = auth_log_.Admit();
   if (!suppressed) return;
   RequestLogLine line;

@@ -97,7 +97,8 @@ class TextLineFormatter final : public spdlog::formatter {
     return Dump(value);
   }
   static bool HasControl(std::string_view text) {
-    return std::any_of(text.begin(), text.end(), [](unsigned char c) { return c < 0x20 || c == 0x7f; });
+    return std::any_of(text.begin(), text.end(),
+                       [](unsigned char c) { return c < 0x20 || c == 0x7f; });
   }
   static std::string EscapeControl(std::string_view text) {
     std::string out;

@@ -25,7 +25,7 @@ struct RequestLogLine {
   double fitness = -1;  // < 0: not known (failed requests)
   std::string verdict;  // aligned | ambiguous | rejected; empty for failed requests
   double verdict_score = 0;
-  std::string winner;   // the pose source of the result
+  std::string winner;       // the pose source of the result
   uint64_t suppressed = 0;  // lines like this one left out since the last (LogLimiter)
 };
 

@@ -57,8 +57,7 @@ bool WatchedUpload::CheckLocked(std::chrono::steady_clock::time_point now,
   return true;
 }
 
-UploadWatchdog::UploadWatchdog(UploadLimits limits)
-    : limits_(limits), thread_([this] { Run(); }) {}
+UploadWatchdog::UploadWatchdog(UploadLimits limits) : limits_(limits), thread_([this] { Run(); }) {}
 
 UploadWatchdog::~UploadWatchdog() {
   {

@@ -9,7 +9,8 @@
 namespace r3pm::train {
 namespace {
 
-EvaluationSummary Summarise(std::vector<double> rre, const std::vector<double>& rte, std::vector<double> ms) {
+EvaluationSummary Summarise(std::vector<double> rre, const std::vector<double>& rte,
+                            std::vector<double> ms) {
   EvaluationSummary s;
   s.pairs = static_cast<int>(rre.size());
   if (rre.empty()) return s;
@@ -31,8 +32,9 @@ EvaluationSummary Summarise(std::vector<double> rre, const std::vector<double>& 
 
 }  // namespace
 
-EvaluationReport Evaluate(const std::filesystem::path& model, const ShapePool& pool, const PairSettings& pair_settings,
-                          int count, uint64_t seed, int iterations, Eigen::Index points, int threads) {
+EvaluationReport Evaluate(const std::filesystem::path& model, const ShapePool& pool,
+                          const PairSettings& pair_settings, int count, uint64_t seed,
+                          int iterations, Eigen::Index points, int threads) {
   auto net = R3pmNet::Load(model);
   const Registrar registrar(net);
   CadLibrarySettings cad_settings;
@@ -54,8 +56,10 @@ EvaluationReport Evaluate(const std::filesystem::path& model, const ShapePool& p
       options.threads = threads;
       options.fine.method = refine ? FineMethod::kGicp : FineMethod::kNone;
       const RegistrationResult r = registrar.Register(scan, *cad, options, &workspace);
-      rre[refine].push_back(RotationErrorDeg(pair.source_to_target.topLeftCorner<3, 3>(), r.transform.topLeftCorner<3, 3>()));
-      rte[refine].push_back(TranslationError(pair.source_to_target.topRightCorner<3, 1>(), r.transform.topRightCorner<3, 1>()));
+      rre[refine].push_back(RotationErrorDeg(pair.source_to_target.topLeftCorner<3, 3>(),
+                                             r.transform.topLeftCorner<3, 3>()));
+      rte[refine].push_back(TranslationError(pair.source_to_target.topRightCorner<3, 1>(),
+                                             r.transform.topRightCorner<3, 1>()));
       ms[refine].push_back(r.times.total_ms);
     }
   }

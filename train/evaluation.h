@@ -21,7 +21,8 @@ struct EvaluationReport {
   EvaluationSummary network_gicp;  // R3PM-Net + GICP (the product)
 };
 
-EvaluationReport Evaluate(const std::filesystem::path& model, const ShapePool& pool, const PairSettings& pairs,
-                          int count, uint64_t seed, int iterations, Eigen::Index points, int threads);
+EvaluationReport Evaluate(const std::filesystem::path& model, const ShapePool& pool,
+                          const PairSettings& pairs, int count, uint64_t seed, int iterations,
+                          Eigen::Index points, int threads);
 
 }  // namespace r3pm::train

@@ -26,12 +26,13 @@ struct LossTerms {
   torch::Tensor registration;       // L_reg summed over iterations with the discount
   torch::Tensor feature_alignment;  // L_geo_align of the last iteration
   torch::Tensor inlier;
-  torch::Tensor descriptor;         // zero when off or in the paper's variant
+  torch::Tensor descriptor;  // zero when off or in the paper's variant
 };
 
 // `gt` is B x 3 x 4 source -> target.
-LossTerms R3pmLoss(const ForwardOutput& out, const torch::Tensor& source, const torch::Tensor& target,
-                   const torch::Tensor& gt, const LossWeights& weights);
+LossTerms R3pmLoss(const ForwardOutput& out, const torch::Tensor& source,
+                   const torch::Tensor& target, const torch::Tensor& gt,
+                   const LossWeights& weights);
 
 // Soft-target cross-entropy between descriptor cosines and true positions, both
 // ways, B x N x D / B x M x D descriptors of B x N x 3 / B x M x 3 points that
@@ -40,13 +41,14 @@ LossTerms R3pmLoss(const ForwardOutput& out, const torch::Tensor& source, const 
 // Gaussian (sigma) of the true distances; points with no counterpart within
 // 2 sigma (cropped away, outliers) are left out.
 torch::Tensor DescriptorLoss(const torch::Tensor& source_desc, const torch::Tensor& target_desc,
-                             const torch::Tensor& source_aligned, const torch::Tensor& target, double sigma,
-                             double temperature);
+                             const torch::Tensor& source_aligned, const torch::Tensor& target,
+                             double sigma, double temperature);
 
 // Share of points whose most similar descriptor (cosine) on the other cloud lies
 // within `radius` of their true position, over both ways; points with no true
 // counterpart within `radius` are left out. What the global starts rely on.
 double DescriptorHitRate(const torch::Tensor& source_desc, const torch::Tensor& target_desc,
-                         const torch::Tensor& source_aligned, const torch::Tensor& target, double radius);
+                         const torch::Tensor& source_aligned, const torch::Tensor& target,
+                         double radius);
 
 }  // namespace r3pm::train

@@ -11,7 +11,9 @@ namespace {
 
 constexpr double kEps = 1e-5;  // as the Eigen runtime (and RPMNet's _EPS)
 
-std::string Name(const std::string& prefix, size_t i) { return prefix + "." + std::to_string(i); }
+std::string Name(const std::string& prefix, size_t i) {
+  return prefix + "." + std::to_string(i);
+}
 
 }  // namespace
 
@@ -26,7 +28,8 @@ R3pmNetTorch::R3pmNetTorch(const Architecture& architecture) : architecture_(arc
 }
 
 torch::Tensor R3pmNetTorch::LinearLayer(const torch::Tensor& x, const std::string& prefix) const {
-  return torch::nn::functional::linear(x, params_.at(prefix + ".weight"), params_.at(prefix + ".bias"));
+  return torch::nn::functional::linear(x, params_.at(prefix + ".weight"),
+                                       params_.at(prefix + ".bias"));
 }
 
 torch::Tensor LocalPairInputs(const torch::Tensor& points, int neighbors, double radius) {
@@ -37,14 +40,16 @@ torch::Tensor LocalPairInputs(const torch::Tensor& points, int neighbors, double
     // B x N x 3 row-major holds each cloud as the runtime's 3 x N column-major.
     const Points cloud = Eigen::Map<const Points>(cpu[i].data_ptr<float>(), 3, n);
     const Eigen::MatrixXf pairs = LocalPairFeatures(cloud, neighbors, static_cast<float>(radius));
-    std::memcpy(out[i].data_ptr<float>(), pairs.data(), sizeof(float) * static_cast<size_t>(pairs.size()));
+    std::memcpy(out[i].data_ptr<float>(), pairs.data(),
+                sizeof(float) * static_cast<size_t>(pairs.size()));
   }
   return out;
 }
 
 torch::Tensor R3pmNetTorch::LocalFeatures(const torch::Tensor& points) const {
   if (!architecture_.has_local_context()) return {};
-  torch::Tensor h = LocalPairInputs(points, architecture_.local_neighbors, architecture_.local_radius);
+  torch::Tensor h =
+      LocalPairInputs(points, architecture_.local_neighbors, architecture_.local_radius);
   for (size_t i = 0; i + 1 < architecture_.local_widths.size(); ++i)
     h = torch::relu(LinearLayer(h, Name("local", i)));
   return std::get<0>(h.max(2));  // over the neighbours
@@ -67,8 +72,8 @@ torch::Tensor R3pmNetTorch::PhiFeatures(const torch::Tensor& points) const {
   return h;
 }
 
-std::pair<torch::Tensor, torch::Tensor> R3pmNetTorch::MatchParameters(const torch::Tensor& source,
-                                                                      const torch::Tensor& target) const {
+std::pair<torch::Tensor, torch::Tensor> R3pmNetTorch::MatchParameters(
+    const torch::Tensor& source, const torch::Tensor& target) const {
   // Source padded with 0, target with 1, concatenated along the points.
   const auto b = source.size(0);
   torch::Tensor src = torch::cat({source, torch::zeros({b, source.size(1), 1})}, 2);
@@ -77,8 +82,8 @@ std::pair<torch::Tensor, torch::Tensor> R3pmNetTorch::MatchParameters(const torc
   for (size_t i = 0; i + 1 < architecture_.param_widths.size(); ++i) {
     h = LinearLayer(h, Name("param.conv", i));  // B x P x C
     const std::string norm = Name("param.norm", i);
-    h = torch::group_norm(h.transpose(1, 2), architecture_.param_groups[i], params_.at(norm + ".weight"),
-                          params_.at(norm + ".bias"), kEps)
+    h = torch::group_norm(h.transpose(1, 2), architecture_.param_groups[i],
+                          params_.at(norm + ".weight"), params_.at(norm + ".bias"), kEps)
             .transpose(1, 2);
     h = torch::relu(h);
   }
@@ -87,8 +92,9 @@ std::pair<torch::Tensor, torch::Tensor> R3pmNetTorch::MatchParameters(const torc
     h = LinearLayer(h, Name("param.head", i));
     if (i + 2 < architecture_.param_head.size()) {
       const std::string norm = Name("param.head_norm", i);
-      h = torch::relu(torch::group_norm(h, architecture_.param_head_groups[i], params_.at(norm + ".weight"),
-                                        params_.at(norm + ".bias"), kEps));
+      h = torch::relu(torch::group_norm(h, architecture_.param_head_groups[i],
+                                        params_.at(norm + ".weight"), params_.at(norm + ".bias"),
+                                        kEps));
     }
   }
   h = torch::softplus(h);
@@ -100,9 +106,13 @@ torch::Tensor SinkhornLogDomain(const torch::Tensor& log_affinity, int iteration
   torch::Tensor la = torch::constant_pad_nd(log_affinity, {0, 1, 0, 1}, 0.0);
   for (int it = 0; it < iterations; ++it) {
     // Rows (except the slack row) over all columns incl. slack.
-    la = torch::cat({la.slice(1, 0, n) - torch::logsumexp(la.slice(1, 0, n), 2, true), la.slice(1, n, n + 1)}, 1);
+    la = torch::cat(
+        {la.slice(1, 0, n) - torch::logsumexp(la.slice(1, 0, n), 2, true), la.slice(1, n, n + 1)},
+        1);
     // Columns (except the slack column) over all rows incl. slack.
-    la = torch::cat({la.slice(2, 0, m) - torch::logsumexp(la.slice(2, 0, m), 1, true), la.slice(2, m, m + 1)}, 2);
+    la = torch::cat(
+        {la.slice(2, 0, m) - torch::logsumexp(la.slice(2, 0, m), 1, true), la.slice(2, m, m + 1)},
+        2);
   }
   return la.slice(1, 0, n).slice(2, 0, m);
 }
@@ -145,8 +155,9 @@ ForwardOutput R3pmNetTorch::Forward(const torch::Tensor& source, const torch::Te
     std::tie(step.beta, step.alpha) = MatchParameters(moved, target);
     out.source_features = WithLocal(PhiFeatures(moved), out.source_local);
     // Eq. soft_matching: log m_jk = -beta (||F_xj - F_yk||^2 - alpha).
-    torch::Tensor dist = out.source_features.pow(2).sum(2, true) + target_sq.unsqueeze(1) -
-                         2.0 * torch::matmul(out.source_features, out.target_features.transpose(1, 2));
+    torch::Tensor dist =
+        out.source_features.pow(2).sum(2, true) + target_sq.unsqueeze(1) -
+        2.0 * torch::matmul(out.source_features, out.target_features.transpose(1, 2));
     torch::Tensor log_affinity = -step.beta.view({-1, 1, 1}) * (dist - step.alpha.view({-1, 1, 1}));
     step.match = torch::exp(SinkhornLogDomain(log_affinity, architecture_.sinkhorn_iterations));
     // Eq. estimate corr, then the weighted SVD from the original source.
@@ -174,7 +185,8 @@ Weights R3pmNetTorch::ToWeights() const {
 
 void R3pmNetTorch::LoadWeights(const Weights& weights) {
   if (const std::string diff = architecture_.Difference(weights.architecture); !diff.empty())
-    throw Error(ErrorCode::kInvalidArgument, "weights do not match the trainer's architecture: " + diff);
+    throw Error(ErrorCode::kInvalidArgument,
+                "weights do not match the trainer's architecture: " + diff);
   torch::NoGradGuard no_grad;
   for (const TensorSpec& spec : architecture_.Tensors()) {
     const auto it = weights.tensors.find(spec.name);
@@ -182,7 +194,8 @@ void R3pmNetTorch::LoadWeights(const Weights& weights) {
       throw Error(ErrorCode::kInvalidArgument, "weights lack tensor '" + spec.name + "'");
     if (it->second.shape != spec.shape)
       throw Error(ErrorCode::kInvalidArgument, "tensor '" + spec.name + "' has the wrong shape");
-    torch::Tensor src = torch::from_blob(const_cast<float*>(it->second.values.data()), spec.shape, torch::kFloat32);
+    torch::Tensor src =
+        torch::from_blob(const_cast<float*>(it->second.values.data()), spec.shape, torch::kFloat32);
     params_.at(spec.name).copy_(src);
   }
 }

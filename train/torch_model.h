@@ -16,9 +16,9 @@
 namespace r3pm::train {
 
 struct IterationOutput {
-  torch::Tensor transform;     // B x 3 x 4, source -> target
-  torch::Tensor match;         // B x N x M, Sinkhorn output without slack
-  torch::Tensor beta, alpha;   // B
+  torch::Tensor transform;    // B x 3 x 4, source -> target
+  torch::Tensor match;        // B x N x M, Sinkhorn output without slack
+  torch::Tensor beta, alpha;  // B
 };
 
 struct ForwardOutput {
@@ -46,7 +46,8 @@ class R3pmNetTorch : public torch::nn::Module {
                                                           const torch::Tensor& target) const;
   // K iterations from the identity. Gradients do not flow through the pose
   // used to transform the source between iterations (as RPMNet).
-  ForwardOutput Forward(const torch::Tensor& source, const torch::Tensor& target, int iterations) const;
+  ForwardOutput Forward(const torch::Tensor& source, const torch::Tensor& target,
+                        int iterations) const;
 
   // Export to / import from the runtime's weights structure (names from Tensors()).
   Weights ToWeights() const;

@@ -36,7 +36,9 @@ struct RunState {
 };
 
 void SaveState(const std::filesystem::path& path, const RunState& s) {
-  nlohmann::json j = {{"step", s.step}, {"elapsed_s", s.elapsed_s}, {"best_val_rre", s.best_val_rre},
+  nlohmann::json j = {{"step", s.step},
+                      {"elapsed_s", s.elapsed_s},
+                      {"best_val_rre", s.best_val_rre},
                       {"best_step", s.best_step}};
   const auto tmp = path.string() + ".tmp";
   std::ofstream(tmp) << j.dump(2) << "\n";
@@ -69,13 +71,17 @@ void Export(const R3pmNetTorch& model, const TrainerSettings& settings, const Ru
                          {"learning_rate", settings.learning_rate},
                          {"lr_half_life", settings.lr_half_life},
                          {"seed", settings.seed},
-                         {"mix", {{"p1", settings.mix.p1}, {"p1_partial", settings.mix.p1_partial},
-                                  {"p2", settings.mix.p2}, {"max_rotation_deg", settings.mix.max_rotation_deg}}},
-                         {"loss", {{"feature_alignment", settings.loss.feature_alignment},
-                                   {"inlier", settings.loss.inlier},
-                                   {"descriptor", settings.loss.descriptor},
-                                   {"descriptor_sigma", settings.loss.descriptor_sigma},
-                                   {"descriptor_temperature", settings.loss.descriptor_temperature}}},
+                         {"mix",
+                          {{"p1", settings.mix.p1},
+                           {"p1_partial", settings.mix.p1_partial},
+                           {"p2", settings.mix.p2},
+                           {"max_rotation_deg", settings.mix.max_rotation_deg}}},
+                         {"loss",
+                          {{"feature_alignment", settings.loss.feature_alignment},
+                           {"inlier", settings.loss.inlier},
+                           {"descriptor", settings.loss.descriptor},
+                           {"descriptor_sigma", settings.loss.descriptor_sigma},
+                           {"descriptor_temperature", settings.loss.descriptor_temperature}}},
                          {"data", settings.data_description},
                          {"best_val_rre", state.best_val_rre}};
   w.metadata_json = meta.dump();
@@ -88,11 +94,13 @@ void Export(const R3pmNetTorch& model, const TrainerSettings& settings, const Ru
 
 double LearningRateAt(const TrainerSettings& settings, int64_t step) {
   if (settings.lr_half_life <= 0) return settings.learning_rate;
-  return std::max(settings.lr_min, settings.learning_rate *
-                                       std::pow(0.5, static_cast<double>(step) / settings.lr_half_life));
+  return std::max(
+      settings.lr_min,
+      settings.learning_rate * std::pow(0.5, static_cast<double>(step) / settings.lr_half_life));
 }
 
-std::vector<double> ValidationRre(const R3pmNetTorch& model, const std::vector<Batch>& val, int iterations) {
+std::vector<double> ValidationRre(const R3pmNetTorch& model, const std::vector<Batch>& val,
+                                  int iterations) {
   torch::NoGradGuard no_grad;
   std::vector<double> rre;
   for (const Batch& b : val) {
@@ -106,7 +114,8 @@ std::vector<double> ValidationRre(const R3pmNetTorch& model, const std::vector<B
   return rre;
 }
 
-double ValidationDescriptorHits(const R3pmNetTorch& model, const std::vector<Batch>& val, double radius) {
+double ValidationDescriptorHits(const R3pmNetTorch& model, const std::vector<Batch>& val,
+                                double radius) {
   torch::NoGradGuard no_grad;
   double sum = 0;
   for (const Batch& b : val)
@@ -126,8 +135,8 @@ TrainingSummary Train(const Architecture& architecture, const ShapePool& train_p
   return Train(StartWeights(architecture, settings), train_pool, validation, settings);
 }
 
-TrainingSummary Train(const Weights& initial, const ShapePool& train_pool, const std::vector<Batch>& validation,
-                      const TrainerSettings& settings) {
+TrainingSummary Train(const Weights& initial, const ShapePool& train_pool,
+                      const std::vector<Batch>& validation, const TrainerSettings& settings) {
   // The N x M affinities are freed and re-allocated every step; keep them off
   // fresh mmaps, which cost up to 15x in page faults (TOOLCHAIN.md).
   mallopt(M_MMAP_MAX, 0);
@@ -151,17 +160,22 @@ TrainingSummary Train(const Weights& initial, const ShapePool& train_pool, const
   RunState state;
   if (settings.resume) {
     state = LoadState(state_file);
-    std::cout << "resumed at step " << state.step << " (" << state.elapsed_s / 60 << " min trained)\n";
+    std::cout << "resumed at step " << state.step << " (" << state.elapsed_s / 60
+              << " min trained)\n";
   } else if (!settings.init.empty()) {
     std::cout << "initialised from " << settings.init << "\n";
   }
-  torch::optim::Adam optimizer(model.parameters(), torch::optim::AdamOptions(settings.learning_rate));
-  if (settings.resume && std::filesystem::exists(optimizer_file)) torch::load(optimizer, optimizer_file.string());
+  torch::optim::Adam optimizer(model.parameters(),
+                               torch::optim::AdamOptions(settings.learning_rate));
+  if (settings.resume && std::filesystem::exists(optimizer_file))
+    torch::load(optimizer, optimizer_file.string());
 
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   const double start_elapsed = state.elapsed_s;
-  auto elapsed = [&] { return start_elapsed + std::chrono::duration<double>(Clock::now() - start).count(); };
+  auto elapsed = [&] {
+    return start_elapsed + std::chrono::duration<double>(Clock::now() - start).count();
+  };
   const double budget_s = start_elapsed + settings.minutes * 60.0;
   auto last_checkpoint = Clock::now();
   TrainingSummary summary;
@@ -188,10 +202,12 @@ TrainingSummary Train(const Weights& initial, const ShapePool& train_pool, const
 
   while (elapsed() < budget_s && (settings.max_steps < 0 || state.step < settings.max_steps)) {
     const double lr = set_learning_rate();
-    const Batch batch = MakeBatch(train_pool, settings.mix, settings.batch_size, settings.points, settings.seed, state.step);
+    const Batch batch = MakeBatch(train_pool, settings.mix, settings.batch_size, settings.points,
+                                  settings.seed, state.step);
     LossTerms loss;
     try {
-      const ForwardOutput out = model.Forward(batch.source, batch.target, settings.train_iterations);
+      const ForwardOutput out =
+          model.Forward(batch.source, batch.target, settings.train_iterations);
       loss = R3pmLoss(out, batch.source, batch.target, batch.gt, settings.loss);
       optimizer.zero_grad();
       loss.total.backward();
@@ -199,14 +215,15 @@ TrainingSummary Train(const Weights& initial, const ShapePool& train_pool, const
     } catch (const c10::Error& e) {
       // Non-finite weights surface as a failed SVD deep in torch; say what happened.
       const std::string what = e.what_without_backtrace();
-      throw Error(ErrorCode::kInternal, "training diverged at step " + std::to_string(state.step + 1) + ": " +
+      throw Error(ErrorCode::kInternal, "training diverged at step " +
+                                            std::to_string(state.step + 1) + ": " +
                                             what.substr(0, what.find('\n')));
     }
     ++state.step;
     const double value = loss.total.item<double>();
     if (!std::isfinite(value))
-      throw Error(ErrorCode::kInternal, "training diverged: loss is " + std::to_string(value) + " at step " +
-                                            std::to_string(state.step));
+      throw Error(ErrorCode::kInternal, "training diverged: loss is " + std::to_string(value) +
+                                            " at step " + std::to_string(state.step));
     window_loss += value;
     ++window;
     if (state.step % settings.log_every == 0) {
@@ -215,21 +232,25 @@ TrainingSummary Train(const Weights& initial, const ShapePool& train_pool, const
       if (first_window) summary.first_loss = mean, first_window = false;
       summary.last_loss = mean;
       std::cout << "step " << state.step << "  loss " << std::setprecision(4) << mean << " (reg "
-                << loss.registration.item<double>() << ", feat " << loss.feature_alignment.item<double>()
-                << ", inlier " << loss.inlier.item<double>() << ", desc " << loss.descriptor.item<double>() << ")  " << std::setprecision(3)
-                << window * settings.batch_size / dt << " pairs/s  lr " << lr << "  " << elapsed() / 60 << " min" << std::endl;
+                << loss.registration.item<double>() << ", feat "
+                << loss.feature_alignment.item<double>() << ", inlier "
+                << loss.inlier.item<double>() << ", desc " << loss.descriptor.item<double>()
+                << ")  " << std::setprecision(3) << window * settings.batch_size / dt
+                << " pairs/s  lr " << lr << "  " << elapsed() / 60 << " min" << std::endl;
       window_loss = 0;
       window = 0;
       window_start = Clock::now();
     }
-    const bool last = elapsed() >= budget_s || (settings.max_steps >= 0 && state.step >= settings.max_steps);
+    const bool last =
+        elapsed() >= budget_s || (settings.max_steps >= 0 && state.step >= settings.max_steps);
     if (!validation.empty() && (state.step % settings.validate_every == 0 || last)) {
       const auto rre = ValidationRre(model, validation, settings.val_iterations);
       const double mean = Mean(rre);
-      std::cout << "validate step " << state.step << "  RRE mean " << mean << " median " << Median(rre)
-                << " deg over " << rre.size() << " pairs";
+      std::cout << "validate step " << state.step << "  RRE mean " << mean << " median "
+                << Median(rre) << " deg over " << rre.size() << " pairs";
       if (architecture.has_local_context())
-        std::cout << "  descriptor hits " << 100 * ValidationDescriptorHits(model, validation) << " %";
+        std::cout << "  descriptor hits " << 100 * ValidationDescriptorHits(model, validation)
+                  << " %";
       std::cout << std::endl;
       if (mean < state.best_val_rre) {
         state.best_val_rre = mean;
@@ -238,7 +259,8 @@ TrainingSummary Train(const Weights& initial, const ShapePool& train_pool, const
         Export(model, settings, state, best_file);
       }
     }
-    if (std::chrono::duration<double>(Clock::now() - last_checkpoint).count() > settings.checkpoint_minutes * 60)
+    if (std::chrono::duration<double>(Clock::now() - last_checkpoint).count() >
+        settings.checkpoint_minutes * 60)
       save_checkpoint();
   }
   save_checkpoint();

@@ -26,12 +26,13 @@ struct Batch {
 };
 
 // Training pair settings for one protocol at N points per side.
-PairSettings TrainingPairSettings(PairProtocol protocol, Eigen::Index points, double max_rotation_deg);
+PairSettings TrainingPairSettings(PairProtocol protocol, Eigen::Index points,
+                                  double max_rotation_deg);
 
 // Batch `index` of a run: pairs drawn from `pool` by a seed derived from (seed, index),
 // so a resumed run sees the same data as an uninterrupted one.
-Batch MakeBatch(const ShapePool& pool, const AugmentationMix& mix, int batch_size, Eigen::Index points,
-                uint64_t seed, int64_t index);
+Batch MakeBatch(const ShapePool& pool, const AugmentationMix& mix, int batch_size,
+                Eigen::Index points, uint64_t seed, int64_t index);
 
 // Stacks pairs (same point counts) into a batch.
 Batch Stack(const std::vector<RegistrationPair>& pairs);

@@ -16,18 +16,19 @@ namespace {
 
 // The frame and its truth in the normalized frames the stage works in.
 struct FrameInputs {
-  Points scan;              // verification sample (4096), normalized scan frame
-  Points fine;              // GICP sample (1024)
-  Eigen::Matrix4f truth;    // normalized scan -> normalized CAD
+  Points scan;            // verification sample (4096), normalized scan frame
+  Points fine;            // GICP sample (1024)
+  Eigen::Matrix4f truth;  // normalized scan -> normalized CAD
   Eigen::Vector3f sensor;
-  PointCloud frame;         // as the camera gave it
+  PointCloud frame;  // as the camera gave it
 };
 
 const FrameInputs& Frame(MicroWorld& world) {
   static const FrameInputs inputs = [&] {
     const CadModel& cad = *world.Inputs(512).cad;
     FrameInputs in;
-    const DepthFrame frame = SimulateDepthFrame(ReadMesh(world.cad_dir() / "angle_bracket.ply"), {}, 1);
+    const DepthFrame frame =
+        SimulateDepthFrame(ReadMesh(world.cad_dir() / "angle_bracket.ply"), {}, 1);
     in.frame = frame.cloud;
     const Eigen::Matrix4d n = SimilarityMatrix(cad.normalization);
     const Points normalized = TransformPoints(n, frame.cloud.points);
@@ -35,7 +36,9 @@ const FrameInputs& Frame(MicroWorld& world) {
     cloud.points = normalized;
     in.scan = Subsample(cloud, 4096, SubsampleMethod::kRandom, 1).points;
     in.fine = Subsample(cloud, 1024, SubsampleMethod::kRandom, 2).points;
-    in.truth = (n * InverseRigid(frame.camera_from_part) * SimilarityMatrix(cad.normalization.Inverse())).cast<float>();
+    in.truth =
+        (n * InverseRigid(frame.camera_from_part) * SimilarityMatrix(cad.normalization.Inverse()))
+            .cast<float>();
     in.sensor = cad.normalization.translation;
     return in;
   }();
@@ -72,7 +75,8 @@ void HypothesisProbe(benchmark::State& state, MicroWorld& world) {
   const CadModel& cad = *world.Inputs(512).cad;
   FineSettings settings;
   settings.max_iterations = 10;
-  const auto source = FineSource::Build(in.fine.leftCols(static_cast<Eigen::Index>(state.range(0))), settings);
+  const auto source =
+      FineSource::Build(in.fine.leftCols(static_cast<Eigen::Index>(state.range(0))), settings);
   Eigen::Matrix4f start = in.truth;
   start.topRightCorner<3, 1>() += 0.05f * cad.principal_axes.col(2);
   for (auto _ : state) {
@@ -110,12 +114,21 @@ void RegistrarOnFrame(benchmark::State& state, MicroWorld& world) {
 
 void RegisterHypothesesBenchmarks(MicroWorld& world) {
   auto bind = [&](auto stage) { return [&world, stage](benchmark::State& s) { stage(s, world); }; };
-  benchmark::RegisterBenchmark("verifier_build", bind(VerifierBuild))->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("verifier_build", bind(VerifierBuild))
+      ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("verification_score", bind(VerificationScore))
-      ->ArgName("full")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+      ->ArgName("full")
+      ->Arg(0)
+      ->Arg(1)
+      ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("hypothesis_probe", bind(HypothesisProbe))
-      ->ArgName("points")->Arg(128)->Arg(256)->Arg(1024)->Unit(benchmark::kMillisecond);
-  benchmark::RegisterBenchmark("registrar_depth_frame", bind(RegistrarOnFrame))->Unit(benchmark::kMillisecond);
+      ->ArgName("points")
+      ->Arg(128)
+      ->Arg(256)
+      ->Arg(1024)
+      ->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("registrar_depth_frame", bind(RegistrarOnFrame))
+      ->Unit(benchmark::kMillisecond);
 }
 
 }  // namespace r3pm::micro

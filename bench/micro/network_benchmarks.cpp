@@ -61,7 +61,8 @@ void ParamNetForward(benchmark::State& state, MicroWorld& world, const PeakRecor
 void LocalContext(benchmark::State& state, MicroWorld& world, const PeakRecord& peak) {
   const Eigen::Index n = state.range(0);
   const StageInputs& in = world.Inputs(n);
-  static const LocalContextNet net = LocalContextNetFromWeights(RandomWeights(ContextArchitecture(), 1));
+  static const LocalContextNet net =
+      LocalContextNetFromWeights(RandomWeights(ContextArchitecture(), 1));
   Eigen::MatrixXf out(net.dim(), n);
   FlopMeter meter(state, LinearFlops(net.layers, n * net.neighbors));
   for (auto _ : state) {

@@ -3,8 +3,8 @@
 // server worker makes it.
 
 #include "micro_benchmarks.h"
-#include "r3pm/geometry/self_symmetry.h"
 #include "r3pm/geometry/face_orientations.h"
+#include "r3pm/geometry/self_symmetry.h"
 #include "r3pm/geometry/translation_vote.h"
 #include "r3pm/net/context_hypotheses.h"
 #include "r3pm/pipeline/registrar.h"
@@ -33,8 +33,9 @@ void Gicp(benchmark::State& state, MicroWorld& world) {
 void GlobalHypotheses(benchmark::State& state, MicroWorld& world) {
   const StageInputs& in = world.Inputs(state.range(0));
   NetWorkspace workspace;
-  const CoarseResult coarse = world.net().Register(in.source, in.cad->network_points, in.cad->network_features,
-                                                   kCoarseIterations, workspace, kThreads);
+  const CoarseResult coarse =
+      world.net().Register(in.source, in.cad->network_points, in.cad->network_features,
+                           kCoarseIterations, workspace, kThreads);
   const Eigen::Index dim = coarse.source_context.rows();
   if (dim == 0) {
     state.SkipWithError("the model has no local-context branch");
@@ -57,13 +58,15 @@ void GlobalHypotheses(benchmark::State& state, MicroWorld& world) {
 // depend on N.
 void TranslationVote(benchmark::State& state, MicroWorld& world) {
   const StageInputs& in = world.Inputs(state.range(0));
-  const Points moved = (in.coarse.topLeftCorner<3, 3>() * in.fine_source).colwise() + in.coarse.topRightCorner<3, 1>();
+  const Points moved = (in.coarse.topLeftCorner<3, 3>() * in.fine_source).colwise() +
+                       in.coarse.topRightCorner<3, 1>();
   TranslationVoteOptions options;
   options.cell = 0.5 * FineSettings{}.max_correspondence_distance;
   options.max_peaks = 6;  // twice the translation-votes source's starts
   size_t peaks = 0;
   for (auto _ : state) {
-    const std::vector<TranslationPeak> found = VoteTranslations(moved, in.cad->fine_points, options);
+    const std::vector<TranslationPeak> found =
+        VoteTranslations(moved, in.cad->fine_points, options);
     peaks = found.size();
     benchmark::DoNotOptimize(found.data());
   }
@@ -154,9 +157,18 @@ void RegisterPipelineBenchmarks(MicroWorld& world) {
   each_n(benchmark::RegisterBenchmark("gicp", bind(Gicp)));
   each_n(benchmark::RegisterBenchmark("global_hypotheses", bind(GlobalHypotheses)));
   each_n(benchmark::RegisterBenchmark("cad_library_load", bind(CadLibraryLoad)));
-  benchmark::RegisterBenchmark("translation_vote", bind(TranslationVote))->Arg(512)->ArgName("N")->Unit(benchmark::kMillisecond);
-  benchmark::RegisterBenchmark("face_orientations", bind(FaceOrientations))->Arg(512)->ArgName("N")->Unit(benchmark::kMillisecond);
-  benchmark::RegisterBenchmark("cad_symmetry", bind(CadSymmetry))->Arg(512)->ArgName("N")->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("translation_vote", bind(TranslationVote))
+      ->Arg(512)
+      ->ArgName("N")
+      ->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("face_orientations", bind(FaceOrientations))
+      ->Arg(512)
+      ->ArgName("N")
+      ->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("cad_symmetry", bind(CadSymmetry))
+      ->Arg(512)
+      ->ArgName("N")
+      ->Unit(benchmark::kMillisecond);
   each_n(benchmark::RegisterBenchmark("registrar", bind(RegistrarRegister)));
 }
 

@@ -34,8 +34,9 @@ std::vector<std::filesystem::path> ScanFiles(const std::filesystem::path& dir) {
     if (entry.is_regular_file() && IsScanFile(entry.path())) files.push_back(entry.path());
   std::sort(files.begin(), files.end());
   if (files.empty())
-    throw Error(ErrorCode::kInvalidArgument, "--scan-dir " + dir.string() +
-                                                 " has no scan files (.ply .pcd .xyz .txt .pts .csv)");
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        "--scan-dir " + dir.string() + " has no scan files (.ply .pcd .xyz .txt .pts .csv)");
   return files;
 }
 
@@ -55,7 +56,8 @@ class ResultWriter {
       return;
     }
     const std::string extension = std::filesystem::path(out).extension().string();
-    if (extension == ".csv") csv_ = true;
+    if (extension == ".csv")
+      csv_ = true;
     else if (extension != ".jsonl" && extension != ".json")
       throw Error(ErrorCode::kInvalidArgument,
                   "--out " + out + ": with --scan-dir the results file is .jsonl or .csv");
@@ -74,9 +76,9 @@ class ResultWriter {
     }
     std::ostringstream line;
     line << std::setprecision(17);  // round-trips a double
-    line << CsvField(j["scan"].get<std::string>()) << ",ok," << j["verdict"]["status"].get<std::string>() << ","
-         << j["verdict"]["score"].get<double>() << "," << j["verdict"]["margin"].get<double>() << ","
-         << j["fitness"].get<double>() << ",";
+    line << CsvField(j["scan"].get<std::string>()) << ",ok,"
+         << j["verdict"]["status"].get<std::string>() << "," << j["verdict"]["score"].get<double>()
+         << "," << j["verdict"]["margin"].get<double>() << "," << j["fitness"].get<double>() << ",";
     if (j["inlier_rmse_defined"].get<bool>()) line << j["inlier_rmse"].get<double>();
     line << "," << j["chamfer"].get<double>() << "," << j["tolerance"].get<double>();
     for (int r = 0; r < 3; ++r)
@@ -86,8 +88,11 @@ class ResultWriter {
   }
 
   void Failed(const std::filesystem::path& scan, const std::string& message) {
-    if (csv_) *stream_ << CsvField(scan.string()) << ",error" << std::string(21, ',') << CsvField(message) << "\n";
-    else *stream_ << nlohmann::json{{"scan", scan.string()}, {"error", message}}.dump() << "\n";
+    if (csv_)
+      *stream_ << CsvField(scan.string()) << ",error" << std::string(21, ',') << CsvField(message)
+               << "\n";
+    else
+      *stream_ << nlohmann::json{{"scan", scan.string()}, {"error", message}}.dump() << "\n";
     stream_->flush();
   }
 
@@ -119,8 +124,8 @@ class Progress {
     constexpr int kWidth = 30;
     const int filled = static_cast<int>(kWidth * done / total_);
     std::ostringstream line;
-    line << (terminal_ ? "\r" : "") << "[" << std::string(filled, '#') << std::string(kWidth - filled, '.') << "] "
-         << done << "/" << total_;
+    line << (terminal_ ? "\r" : "") << "[" << std::string(filled, '#')
+         << std::string(kWidth - filled, '.') << "] " << done << "/" << total_;
     for (const auto& [name, n] : counts) line << "  " << name << " " << n;
     std::cerr << line.str() << (terminal_ && !last ? "" : "\n") << std::flush;
   }
@@ -137,9 +142,12 @@ int RunBatch(const RegisterArgs& args, const RegisterSession& session) {
   ResultWriter writer(args.out);
   const Registrar registrar(session.net);
   Progress progress(scans.size());
-  std::vector<std::pair<std::string, int>> counts{{"aligned", 0}, {"ambiguous", 0}, {"rejected", 0}, {"failed", 0}};
+  std::vector<std::pair<std::string, int>> counts{
+      {"aligned", 0}, {"ambiguous", 0}, {"rejected", 0}, {"failed", 0}};
   auto count = [&counts](const std::string& name) -> int& {
-    return std::find_if(counts.begin(), counts.end(), [&](const auto& c) { return c.first == name; })->second;
+    return std::find_if(counts.begin(), counts.end(),
+                        [&](const auto& c) { return c.first == name; })
+        ->second;
   };
   std::vector<double> times_ms;
   Stopwatch wall;
@@ -161,13 +169,15 @@ int RunBatch(const RegisterArgs& args, const RegisterSession& session) {
   std::ostringstream summary;
   summary << std::fixed << std::setprecision(1);
   summary << "r3pm register: " << scans.size() << " scans of " << args.scan_dir << " against "
-          << session.cad_file.filename().string() << " in " << wall_s << " s ("
-          << session.load_ms << " ms to load the model and CAD)\n";
+          << session.cad_file.filename().string() << " in " << wall_s << " s (" << session.load_ms
+          << " ms to load the model and CAD)\n";
   summary << "  verdicts  ";
-  for (const auto& [name, n] : counts) summary << " " << name << " " << n << (name == "failed" ? "\n" : ",");
+  for (const auto& [name, n] : counts)
+    summary << " " << name << " " << n << (name == "failed" ? "\n" : ",");
   if (!times_ms.empty())
-    summary << "  time_ms    p50 " << Percentile(times_ms, 0.5) << ", p95 " << Percentile(times_ms, 0.95)
-            << ", max " << Percentile(times_ms, 1.0) << " (pipeline, per scan)\n";
+    summary << "  time_ms    p50 " << Percentile(times_ms, 0.5) << ", p95 "
+            << Percentile(times_ms, 0.95) << ", max " << Percentile(times_ms, 1.0)
+            << " (pipeline, per scan)\n";
   if (!args.out.empty()) summary << "  results    " << args.out << "\n";
   (writer.ToStdout() ? std::cerr : std::cout) << summary.str();
   return count("failed") > 0 ? 1 : 0;

@@ -1,12 +1,11 @@
 // r3pm register: a scan (or a folder of scans) against one CAD model; results as
 // text or JSON on stdout (one scan), or as JSON lines / CSV (a folder, batch_register.cpp).
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "commands.h"
@@ -39,7 +38,8 @@ Eigen::Vector3d ParseVector3(const std::string& text, const std::string& flag) {
     ++n;
   }
   if (n != 3 || std::getline(in, item))
-    throw Error(ErrorCode::kInvalidArgument, flag + " needs three comma-separated numbers, got '" + text + "'");
+    throw Error(ErrorCode::kInvalidArgument,
+                flag + " needs three comma-separated numbers, got '" + text + "'");
   return v;
 }
 
@@ -58,21 +58,24 @@ void PrintText(const RegistrationResult& r, const std::string& model_version) {
     for (int k = 0; k < 4; ++k) out << " " << std::setw(12) << r.transform(i, k);
     out << "\n";
   }
-  out << "fitness      " << r.quality.fitness << "  (" << r.quality.inliers << " inliers within tau)\n";
+  out << "fitness      " << r.quality.fitness << "  (" << r.quality.inliers
+      << " inliers within tau)\n";
   out << "inlier_rmse  ";
-  if (r.quality.inlier_rmse) out << *r.quality.inlier_rmse << "\n";
-  else out << "undefined (no inliers)\n";
+  if (r.quality.inlier_rmse)
+    out << *r.quality.inlier_rmse << "\n";
+  else
+    out << "undefined (no inliers)\n";
   out << "chamfer      " << r.quality.chamfer << "\n";
-  out << "verdict      " << ToString(r.verdict.status) << "  (score " << r.verdict.score << ", margin "
-      << r.verdict.margin << "; found by " << ToString(r.record.winner) << ", " << r.record.hypotheses
-      << " hypotheses)\n";
+  out << "verdict      " << ToString(r.verdict.status) << "  (score " << r.verdict.score
+      << ", margin " << r.verdict.margin << "; found by " << ToString(r.record.winner) << ", "
+      << r.record.hypotheses << " hypotheses)\n";
   out << "tolerance    " << r.quality.tau << "\n";
-  out << "points       received " << r.points_received << ", non-finite dropped " << r.non_finite_dropped
-      << ", used " << r.points_used << "\n";
+  out << "points       received " << r.points_received << ", non-finite dropped "
+      << r.non_finite_dropped << ", used " << r.points_used << "\n";
   out << std::setprecision(2);
   out << "times_ms     preprocess " << r.times.preprocess_ms << ", coarse " << r.times.coarse_ms
-      << ", hypotheses " << r.times.hypotheses_ms << ", fine " << r.times.fine_ms << ", evaluate " << r.times.evaluate_ms << ", total "
-      << r.times.total_ms << "\n";
+      << ", hypotheses " << r.times.hypotheses_ms << ", fine " << r.times.fine_ms << ", evaluate "
+      << r.times.evaluate_ms << ", total " << r.times.total_ms << "\n";
   out << "model        " << model_version << "\n";
   std::cout << out.str();
 }
@@ -81,7 +84,8 @@ std::filesystem::path ResolveCadFile(const RegisterArgs& args) {
   const std::filesystem::path given(args.cad);
   std::error_code ec;
   if (std::filesystem::is_regular_file(given, ec)) return given;
-  const std::filesystem::path dir = args.cad_dir.empty() ? DefaultCadDir() : std::filesystem::path(args.cad_dir);
+  const std::filesystem::path dir =
+      args.cad_dir.empty() ? DefaultCadDir() : std::filesystem::path(args.cad_dir);
   if (!given.has_parent_path() && !given.has_extension()) {
     for (const char* extension : {".ply", ".stl", ".obj", ".off"}) {
       const std::filesystem::path candidate = dir / (args.cad + extension);
@@ -97,9 +101,10 @@ std::filesystem::path ResolveCadFile(const RegisterArgs& args) {
   std::sort(found.begin(), found.end());
   std::string ids;
   for (const std::string& id : found) ids += (ids.empty() ? "" : ", ") + id;
-  throw Error(ErrorCode::kInvalidArgument,
-              "--cad '" + args.cad + "' is neither a file nor a model of the CAD folder " + dir.string() +
-                  (ids.empty() ? " (which has no .ply/.stl/.obj/.off files)" : " (its ids: " + ids + ")"));
+  throw Error(
+      ErrorCode::kInvalidArgument,
+      "--cad '" + args.cad + "' is neither a file nor a model of the CAD folder " + dir.string() +
+          (ids.empty() ? " (which has no .ply/.stl/.obj/.off files)" : " (its ids: " + ids + ")"));
 }
 
 int RunRegister(const RegisterArgs& args, bool model_given) {
@@ -114,8 +119,10 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
     aligned.points = TransformPoints(result.transform, scan.points);
     WritePly(args.out, aligned);
   }
-  if (args.json) std::cout << ResultJson(args, session, args.scan, result).dump(2) << "\n";
-  else PrintText(result, session.model_version);
+  if (args.json)
+    std::cout << ResultJson(args, session, args.scan, result).dump(2) << "\n";
+  else
+    PrintText(result, session.model_version);
   return 0;
 }
 
@@ -134,11 +141,15 @@ RegisterSession OpenSession(const RegisterArgs& args, bool model_given) {
   options.hypotheses = args.hypotheses.Resolve();
   if (!args.sensor.empty()) options.sensor_position = ParseVector3(args.sensor, "--sensor");
   options.threads = args.threads;
-  if (args.tolerance > 0) options.tolerance = args.tolerance;
-  else if (args.tolerance < 0) throw Error(ErrorCode::kInvalidArgument, "--tolerance must be positive");
+  if (args.tolerance > 0)
+    options.tolerance = args.tolerance;
+  else if (args.tolerance < 0)
+    throw Error(ErrorCode::kInvalidArgument, "--tolerance must be positive");
   if (!args.scan_unit.empty() || !args.cad_unit.empty()) {
-    const LengthUnit scan_unit = LengthUnitFromString(args.scan_unit.empty() ? args.cad_unit : args.scan_unit);
-    const LengthUnit cad_unit = LengthUnitFromString(args.cad_unit.empty() ? args.scan_unit : args.cad_unit);
+    const LengthUnit scan_unit =
+        LengthUnitFromString(args.scan_unit.empty() ? args.cad_unit : args.scan_unit);
+    const LengthUnit cad_unit =
+        LengthUnitFromString(args.cad_unit.empty() ? args.scan_unit : args.cad_unit);
     options.scan_to_cad_scale = UnitScale(scan_unit, cad_unit);
   }
   if (!args.initial_guess.empty()) options.initial_guess = ReadTransform(args.initial_guess);
@@ -148,16 +159,19 @@ RegisterSession OpenSession(const RegisterArgs& args, bool model_given) {
   if (options.coarse == CoarseMethod::kR3pm) {
     LoadedModel loaded = LoadModelOrDefault(args.model, !model_given);
     if (loaded.is_default_initialisation)
-      std::cerr << "r3pm: note: no model at " << args.model << "; using the untrained seeded network\n";
+      std::cerr << "r3pm: note: no model at " << args.model
+                << "; using the untrained seeded network\n";
     session.net = loaded.net;
     session.model_version = session.net->weights().model_version;
   }
   CadLibrarySettings settings;
   settings.threads = args.threads;
   const std::string id = session.cad_file.stem().string();
-  session.cad = HasFaces(session.cad_file)
-                    ? CadLibrary::BuildModel(id, ReadMesh(session.cad_file), session.net.get(), settings)
-                    : CadLibrary::BuildModel(id, ReadPointCloud(session.cad_file), 0, session.net.get(), settings);
+  session.cad =
+      HasFaces(session.cad_file)
+          ? CadLibrary::BuildModel(id, ReadMesh(session.cad_file), session.net.get(), settings)
+          : CadLibrary::BuildModel(id, ReadPointCloud(session.cad_file), 0, session.net.get(),
+                                   settings);
   session.load_ms = watch.ElapsedMs();
   return session;
 }
@@ -171,7 +185,8 @@ nlohmann::json ResultJson(const RegisterArgs& args, const RegisterSession& sessi
   j["transform"] = MatrixJson(r.transform);
   j["fitness"] = r.quality.fitness;
   j["inlier_rmse_defined"] = r.quality.inlier_rmse.has_value();
-  j["inlier_rmse"] = r.quality.inlier_rmse ? nlohmann::json(*r.quality.inlier_rmse) : nlohmann::json();
+  j["inlier_rmse"] =
+      r.quality.inlier_rmse ? nlohmann::json(*r.quality.inlier_rmse) : nlohmann::json();
   j["chamfer"] = r.quality.chamfer;
   j["tolerance"] = r.quality.tau;
   j["inliers"] = r.quality.inliers;
@@ -179,75 +194,96 @@ nlohmann::json ResultJson(const RegisterArgs& args, const RegisterSession& sessi
   j["non_finite_dropped"] = r.non_finite_dropped;
   j["points_used"] = r.points_used;
   j["coarse"] = {{"method", args.coarse}, {"iterations", r.coarse.iterations.size()}};
-  j["refine"] = {{"method", args.refine}, {"converged", r.fine.converged}, {"iterations", r.fine.iterations}};
-  j["verdict"] = {{"status", ToString(r.verdict.status)},
-                  {"score", r.verdict.score},
-                  {"margin", r.verdict.margin},
-                  {"scan_share", r.verification.scan_share},
-                  {"seen_share", r.verification.visibility ? nlohmann::json(r.verification.seen_share) : nlohmann::json()},
-                  {"seen_through", r.verification.visibility ? nlohmann::json(r.verification.seen_through) : nlohmann::json()}};
+  j["refine"] = {
+      {"method", args.refine}, {"converged", r.fine.converged}, {"iterations", r.fine.iterations}};
+  j["verdict"] = {
+      {"status", ToString(r.verdict.status)},
+      {"score", r.verdict.score},
+      {"margin", r.verdict.margin},
+      {"scan_share", r.verification.scan_share},
+      {"seen_share",
+       r.verification.visibility ? nlohmann::json(r.verification.seen_share) : nlohmann::json()},
+      {"seen_through",
+       r.verification.visibility ? nlohmann::json(r.verification.seen_through) : nlohmann::json()}};
   j["runner_up"] = r.runner_up ? nlohmann::json{{"transform", MatrixJson(r.runner_up->transform)},
                                                 {"score", r.runner_up->verification.score},
                                                 {"source", ToString(r.runner_up->source)}}
                                : nlohmann::json();
   nlohmann::json sources = nlohmann::json::array();
   for (const SourceRecord& source : r.record.sources)
-    sources.push_back({{"source", ToString(source.source)}, {"hypotheses", source.hypotheses}, {"ms", source.ms}});
+    sources.push_back({{"source", ToString(source.source)},
+                       {"hypotheses", source.hypotheses},
+                       {"ms", source.ms}});
   j["hypotheses"] = {{"winner", ToString(r.record.winner)},
                      {"tried", r.record.hypotheses},
                      {"budget_spent", r.record.budget_spent},
                      {"verification_tolerance", r.record.verification_tolerance},
                      {"scan_noise", r.record.scan_noise},
                      {"sources", sources}};
-  j["times_ms"] = {{"load", session.load_ms},
-                   {"preprocess", r.times.preprocess_ms},
-                   {"coarse", r.times.coarse_ms},
-                   {"hypotheses", r.times.hypotheses_ms},
-                   {"fine", r.times.fine_ms},
-                   {"evaluate", r.times.evaluate_ms},
+  j["times_ms"] = {{"load", session.load_ms},     {"preprocess", r.times.preprocess_ms},
+                   {"coarse", r.times.coarse_ms}, {"hypotheses", r.times.hypotheses_ms},
+                   {"fine", r.times.fine_ms},     {"evaluate", r.times.evaluate_ms},
                    {"total", r.times.total_ms}};
   return j;
 }
 
 Command AddRegisterCommand(CLI::App& app) {
   auto args = std::make_shared<RegisterArgs>();
-  CLI::App* sub = app.add_subcommand("register", "Register a scan to a CAD model and print the transform");
+  CLI::App* sub =
+      app.add_subcommand("register", "Register a scan to a CAD model and print the transform");
   args->model = DefaultModelPath().string();
-  sub->add_option("--cad", args->cad,
-                  "CAD model: a mesh (STL/OBJ/OFF/PLY) or cloud file, or the id of one in --cad-dir")
+  sub->add_option(
+         "--cad", args->cad,
+         "CAD model: a mesh (STL/OBJ/OFF/PLY) or cloud file, or the id of one in --cad-dir")
       ->required();
-  sub->add_option("--cad-dir", args->cad_dir, "Folder of CAD models that --cad ids name (default " +
-                                                  DefaultCadDir().string() + ")")
+  sub->add_option(
+         "--cad-dir", args->cad_dir,
+         "Folder of CAD models that --cad ids name (default " + DefaultCadDir().string() + ")")
       ->envname("R3PM_CAD_DIR");
-  auto* scan = sub->add_option("--scan", args->scan, "Scan cloud (PLY/PCD/XYZ/CSV)")->check(CLI::ExistingFile);
-  auto* scan_dir = sub->add_option("--scan-dir", args->scan_dir,
-                                   "Register every scan file of this folder (batch): one result per scan in "
-                                   "--out (.jsonl or .csv; default JSON lines on stdout), a summary at the end")
-                       ->check(CLI::ExistingDirectory);
+  auto* scan = sub->add_option("--scan", args->scan, "Scan cloud (PLY/PCD/XYZ/CSV)")
+                   ->check(CLI::ExistingFile);
+  auto* scan_dir =
+      sub->add_option("--scan-dir", args->scan_dir,
+                      "Register every scan file of this folder (batch): one result per scan in "
+                      "--out (.jsonl or .csv; default JSON lines on stdout), a summary at the end")
+          ->check(CLI::ExistingDirectory);
   scan->excludes(scan_dir);
-  auto* model = sub->add_option("--model", args->model, "Weights file (.r3w)")->envname("R3PM_MODEL")->capture_default_str();
+  auto* model = sub->add_option("--model", args->model, "Weights file (.r3w)")
+                    ->envname("R3PM_MODEL")
+                    ->capture_default_str();
   sub->add_option("--coarse", args->coarse, "Coarse method: r3pm | none")->capture_default_str();
-  sub->add_option("--refine", args->refine, "Fine method: gicp | icp | none")->capture_default_str();
+  sub->add_option("--refine", args->refine, "Fine method: gicp | icp | none")
+      ->capture_default_str();
   sub->add_option("--iterations", args->iterations, "Coarse iterations K")->capture_default_str();
-  sub->add_option("--points", args->points, "Scan points N entering the network")->capture_default_str();
-  sub->add_option("--fine-points", args->fine_points, "Scan points entering GICP/ICP")->capture_default_str();
-  sub->add_option("--tolerance", args->tolerance,
-                  "Inlier distance tau in scan units (default: 1% of the CAD bounding-box diagonal)");
+  sub->add_option("--points", args->points, "Scan points N entering the network")
+      ->capture_default_str();
+  sub->add_option("--fine-points", args->fine_points, "Scan points entering GICP/ICP")
+      ->capture_default_str();
+  sub->add_option(
+      "--tolerance", args->tolerance,
+      "Inlier distance tau in scan units (default: 1% of the CAD bounding-box diagonal)");
   args->hypotheses.Add(*sub);
-  sub->add_option("--sensor", args->sensor,
-                  "Sensor position x,y,z in the scan's frame and units (default: the frame's origin)");
+  sub->add_option(
+      "--sensor", args->sensor,
+      "Sensor position x,y,z in the scan's frame and units (default: the frame's origin)");
   sub->add_option("--seed", args->seed, "Subsampling seed")->capture_default_str();
-  sub->add_option("--threads", args->threads, "Threads for this registration")->capture_default_str();
-  sub->add_option("--scan-unit", args->scan_unit, "Unit of the scan: mm | cm | m | inch (default: the CAD's)");
-  sub->add_option("--cad-unit", args->cad_unit, "Unit of the CAD file: mm | cm | m | inch (default: the scan's)");
-  sub->add_option("--initial-guess", args->initial_guess,
-                  "Initial scan -> CAD pose (4x4 text file, scan units), e.g. the fixture's nominal pose");
+  sub->add_option("--threads", args->threads, "Threads for this registration")
+      ->capture_default_str();
+  sub->add_option("--scan-unit", args->scan_unit,
+                  "Unit of the scan: mm | cm | m | inch (default: the CAD's)");
+  sub->add_option("--cad-unit", args->cad_unit,
+                  "Unit of the CAD file: mm | cm | m | inch (default: the scan's)");
+  sub->add_option(
+      "--initial-guess", args->initial_guess,
+      "Initial scan -> CAD pose (4x4 text file, scan units), e.g. the fixture's nominal pose");
   sub->add_flag("--json", args->json, "Print one JSON object (fields documented in the README)");
-  sub->add_option("--out", args->out,
-                  "One scan: write it aligned, as PLY. --scan-dir: the results file, .jsonl or .csv");
+  sub->add_option(
+      "--out", args->out,
+      "One scan: write it aligned, as PLY. --scan-dir: the results file, .jsonl or .csv");
   return [args, model, scan, scan_dir] {
     if (scan->count() == 0 && scan_dir->count() == 0)
-      throw Error(ErrorCode::kInvalidArgument, "give the scan: --scan FILE, or --scan-dir DIR for a batch");
+      throw Error(ErrorCode::kInvalidArgument,
+                  "give the scan: --scan FILE, or --scan-dir DIR for a batch");
     const bool model_given = model->count() > 0;
     if (scan_dir->count() > 0) return RunBatch(*args, OpenSession(*args, model_given));
     return RunRegister(*args, model_given);

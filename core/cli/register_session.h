@@ -2,11 +2,10 @@
 // What one `r3pm register` run sets up once and reuses for every scan it
 // registers: the options, the network and the CAD model.
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "hypothesis_flags.h"

@@ -1,9 +1,8 @@
 // r3pm sample | info | parts: the small tools around registration.
 
-#include <sstream>
-#include <nlohmann/json.hpp>
-
 #include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "commands.h"
 #include "r3pm/common/error.h"
@@ -24,11 +23,14 @@ Command AddSampleCommand(CLI::App& app) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("sample", "Sample a mesh's surface into a point cloud (PLY)");
-  sub->add_option("--mesh", args->mesh, "Mesh file (STL/OBJ/OFF/PLY)")->required()->check(CLI::ExistingFile);
+  sub->add_option("--mesh", args->mesh, "Mesh file (STL/OBJ/OFF/PLY)")
+      ->required()
+      ->check(CLI::ExistingFile);
   sub->add_option("-n,--points", args->n, "Number of points")->capture_default_str();
   sub->add_option("-o,--out", args->out, "Output PLY")->required();
   sub->add_option("--seed", args->seed, "Sampling seed")->capture_default_str();
-  sub->add_flag("--even", args->even, "Evenly spaced (farthest-point thinned) instead of uniform random");
+  sub->add_flag("--even", args->even,
+                "Evenly spaced (farthest-point thinned) instead of uniform random");
   return [args] {
     if (args->n <= 0) throw Error(ErrorCode::kInvalidArgument, "--points must be positive");
     const TriangleMesh mesh = ReadMesh(args->mesh);
@@ -46,8 +48,11 @@ Command AddInfoCommand(CLI::App& app) {
     bool json = false;
   };
   auto args = std::make_shared<Args>();
-  CLI::App* sub = app.add_subcommand("info", "Show a weights file's architecture header and checksum");
-  sub->add_option("--model", args->model, "Weights file (.r3w)")->envname("R3PM_MODEL")->capture_default_str();
+  CLI::App* sub =
+      app.add_subcommand("info", "Show a weights file's architecture header and checksum");
+  sub->add_option("--model", args->model, "Weights file (.r3w)")
+      ->envname("R3PM_MODEL")
+      ->capture_default_str();
   sub->add_flag("--json", args->json, "Print JSON");
   return [args] {
     const Weights w = LoadWeights(args->model);
@@ -74,7 +79,8 @@ Command AddInfoCommand(CLI::App& app) {
       j["parameters"] = parameters;
       j["metadata"] = nlohmann::json::parse(w.metadata_json, nullptr, false);
       nlohmann::json tensors = nlohmann::json::array();
-      for (const auto& spec : a.Tensors()) tensors.push_back({{"name", spec.name}, {"shape", spec.shape}});
+      for (const auto& spec : a.Tensors())
+        tensors.push_back({{"name", spec.name}, {"shape", spec.shape}});
       j["tensors"] = tensors;
       std::cout << j.dump(2) << "\n";
       return 0;
@@ -93,14 +99,16 @@ Command AddInfoCommand(CLI::App& app) {
               << "model_version   " << w.model_version << "\n"
               << "checksum        " << w.checksum << "\n"
               << "variant         " << a.variant << "\n"
-              << "phi             " << widths(a.phi_widths) << " (global feature: " << ToString(a.global_feature)
-              << ")\n"
+              << "phi             " << widths(a.phi_widths)
+              << " (global feature: " << ToString(a.global_feature) << ")\n"
               << "local context   "
-              << (a.has_local_context() ? widths(a.local_widths) + " over " + std::to_string(a.local_neighbors) +
-                                              " neighbours, radius " + Decimal(a.local_radius)
-                                        : std::string("none"))
+              << (a.has_local_context()
+                      ? widths(a.local_widths) + " over " + std::to_string(a.local_neighbors) +
+                            " neighbours, radius " + Decimal(a.local_radius)
+                      : std::string("none"))
               << "\n"
-              << "param_net       " << widths(a.param_widths) << " | head " << widths(a.param_head) << "\n"
+              << "param_net       " << widths(a.param_widths) << " | head " << widths(a.param_head)
+              << "\n"
               << "sinkhorn        " << a.sinkhorn_iterations << " iterations\n"
               << "parameters      " << parameters << "\n"
               << "metadata        " << w.metadata_json << "\n"
@@ -120,19 +128,20 @@ Command AddPartsCommand(CLI::App& app) {
     int resolution = 0;
   };
   auto args = std::make_shared<Args>();
-  CLI::App* sub =
-      app.add_subcommand("parts", "Write the bundled industrial CAD parts (Cranfield set + fixtures) as PLY meshes");
+  CLI::App* sub = app.add_subcommand(
+      "parts", "Write the bundled industrial CAD parts (Cranfield set + fixtures) as PLY meshes");
   sub->add_option("-o,--out", args->out, "Output directory")->required();
-  sub->add_option("--resolution", args->resolution, "Grid cells along the longest side (default: the part's)");
+  sub->add_option("--resolution", args->resolution,
+                  "Grid cells along the longest side (default: the part's)");
   return [args] {
     std::filesystem::create_directories(args->out);
     for (CranfieldPart part : AllCranfieldParts()) {
-      const TriangleMesh mesh =
-          args->resolution > 0 ? GenerateCranfieldPart(part, args->resolution) : GenerateCranfieldPart(part);
+      const TriangleMesh mesh = args->resolution > 0 ? GenerateCranfieldPart(part, args->resolution)
+                                                     : GenerateCranfieldPart(part);
       const auto path = std::filesystem::path(args->out) / (PartName(part) + ".ply");
       WritePly(path, mesh);
-      std::cout << path.string() << ": " << mesh.vertices.cols() << " vertices, " << mesh.faces.cols()
-                << " triangles\n";
+      std::cout << path.string() << ": " << mesh.vertices.cols() << " vertices, "
+                << mesh.faces.cols() << " triangles\n";
     }
     return 0;
   };

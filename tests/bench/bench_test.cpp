@@ -16,9 +16,9 @@
 #include "r3pm/geometry/kdtree.h"
 #include "r3pm/geometry/sampling.h"
 #include "r3pm/io/cloud_io.h"
+#include "r3pm/pipeline/model_loading.h"
 #include "r3pm/synth/marching_tetrahedra.h"
 #include "r3pm/synth/sdf_primitives.h"
-#include "r3pm/pipeline/model_loading.h"
 #include "support/temp_dir.h"
 
 namespace r3pm::bench {
@@ -87,7 +87,8 @@ PoolShape SolidShape(const std::string& name, const Solid& solid) {
 
 Eigen::Matrix4d TurnAbout(const Eigen::Vector3d& axis, double deg, const Eigen::Vector3d& centre) {
   Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
-  t.topLeftCorner<3, 3>() = Eigen::AngleAxisd(deg * std::numbers::pi / 180.0, axis.normalized()).toRotationMatrix();
+  t.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisd(deg * std::numbers::pi / 180.0, axis.normalized()).toRotationMatrix();
   t.topRightCorner<3, 1>() = centre - t.topLeftCorner<3, 3>() * centre;
   return t;
 }
@@ -109,15 +110,17 @@ TEST(BenchProtocols, SymmetricPartIsScoredAgainstEveryValidPose) {
     ASSERT_EQ(pair.ground_truth.size(), 4u) << ToString(p);
     EXPECT_FALSE(pair.symmetry_axis);
     // The box turned end for end about its short axis: right, though not the generated pose.
-    const Eigen::Matrix4d flipped = TurnAbout(Eigen::Vector3d::UnitZ(), 180.0, Eigen::Vector3d::Zero()) *
-                                    pair.ground_truth.front();
+    const Eigen::Matrix4d flipped =
+        TurnAbout(Eigen::Vector3d::UnitZ(), 180.0, Eigen::Vector3d::Zero()) *
+        pair.ground_truth.front();
     const PairScore s = ScoreEstimate(pair, flipped);
     EXPECT_TRUE(s.success) << ToString(p) << " RRE " << s.rre << " RTE " << s.rte;
     EXPECT_LT(s.rre, 1.5);
     EXPECT_FALSE(s.generated_pose_success);
     // A quarter turn about its long axis is no symmetry: a failure either way.
     const PairScore wrong =
-        ScoreEstimate(pair, TurnAbout(Eigen::Vector3d::UnitX(), 90.0, Eigen::Vector3d::Zero()) * pair.ground_truth.front());
+        ScoreEstimate(pair, TurnAbout(Eigen::Vector3d::UnitX(), 90.0, Eigen::Vector3d::Zero()) *
+                                pair.ground_truth.front());
     EXPECT_FALSE(wrong.success);
     EXPECT_NEAR(wrong.rre, 90.0, 1.5);
     // Without the symmetry search only the generated pose counts.
@@ -141,11 +144,12 @@ TEST(BenchProtocols, TurnedPartIsScoredByItsAxisAtItsCentroid) {
   EXPECT_EQ(pair.centring, Centring::kCadCentroid);
   const Eigen::Vector3d axis = *pair.symmetry_axis, centre = *pair.centre;
   EXPECT_GT(std::abs(axis.z()), 0.999);
-  const PairScore turned = ScoreEstimate(pair, TurnAbout(axis, 40.0, centre) * pair.ground_truth.front());
+  const PairScore turned =
+      ScoreEstimate(pair, TurnAbout(axis, 40.0, centre) * pair.ground_truth.front());
   EXPECT_TRUE(turned.success) << "RRE " << turned.rre << " RTE " << turned.rte;
   EXPECT_FALSE(turned.generated_pose_success);
-  const PairScore moved =
-      ScoreEstimate(pair, TurnAbout(axis, 40.0, Eigen::Vector3d::Zero()) * pair.ground_truth.front());
+  const PairScore moved = ScoreEstimate(
+      pair, TurnAbout(axis, 40.0, Eigen::Vector3d::Zero()) * pair.ground_truth.front());
   EXPECT_FALSE(moved.success);
   EXPECT_GT(moved.rte, 0.1);
 }
@@ -203,7 +207,8 @@ TEST_F(BenchScoring, WrongPoseFailsWithItsError) {
 TEST_F(BenchScoring, ClosestOfSeveralValidPosesAndSymmetryAxis) {
   // A second valid pose (the part turned 180 deg about z): an estimate equal to it succeeds.
   Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
-  turn.topLeftCorner<3, 3>() = Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  turn.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   const Eigen::Matrix4d alternative = turn * pair_.ground_truth.front();
   EXPECT_FALSE(Score(alternative).success);
   pair_.ground_truth.push_back(alternative);
@@ -240,9 +245,10 @@ TEST_F(BenchScoring, SummaryOverSeedsAndPairs) {
   info.pairs = 6;
   info.seeds = 2;
   const auto j = ToJson(info, {{"r3pm+gicp", m}}, scores);
-  for (const char* key : {"rre_mean", "rre_std", "rte_mean", "rte_std", "chamfer_mean", "fitness_loose",
-                          "inlier_rmse_loose", "fitness_tight", "inlier_rmse_tight", "success_rate",
-                          "time_ms_median", "time_ms_p90", "stage_ms"})
+  for (const char* key :
+       {"rre_mean", "rre_std", "rte_mean", "rte_std", "chamfer_mean", "fitness_loose",
+        "inlier_rmse_loose", "fitness_tight", "inlier_rmse_tight", "success_rate", "time_ms_median",
+        "time_ms_p90", "stage_ms"})
     EXPECT_TRUE(j["methods"]["r3pm+gicp"].contains(key)) << key;
   EXPECT_EQ(j["protocol"], "p1");
   EXPECT_EQ(j["per_pair"].size(), 6u);
@@ -267,13 +273,15 @@ TEST(BenchMethods, EveryMethodRegistersAnEasyPairAndFailuresAreScored) {
     // A generated part may be symmetric, and a baseline may land on a turned twin:
     // that is right by the Chamfer criterion.
     if (m != Method::kR3pm) {
-      EXPECT_TRUE(s.success || s.symmetric_success) << ToString(m) << " RRE " << s.rre << " RTE " << s.rte;
+      EXPECT_TRUE(s.success || s.symmetric_success)
+          << ToString(m) << " RRE " << s.rre << " RTE " << s.rte;
     }
   }
   // A method that throws is reported with its error and scored as a failure.
   BenchPair tiny = pair;
   tiny.source = pair.source.leftCols(5);
-  const MethodRun failed = RunMethod(Method::kGicp, tiny, target, registrar, settings, workspace, 7);
+  const MethodRun failed =
+      RunMethod(Method::kGicp, tiny, target, registrar, settings, workspace, 7);
   EXPECT_FALSE(failed.error.empty());
   EXPECT_FALSE(ScorePair(tiny, target.tree, truth, failed, Method::kGicp).success);
   EXPECT_THROW(MethodFromString("ransac"), Error);
@@ -340,11 +348,12 @@ TEST(P3Manifest, PairsPutTheScanOnTheCadModel) {
   const Eigen::Vector4d q = Eigen::Vector4d(0.2, -0.4, 0.1, 0.9).normalized();  // qx qy qz qw
   const Eigen::Matrix4d scan_to_cad = StanfordConfPose(t, q);
   PointCloud scan;
-  scan.points = 0.1f * TransformPoints(InverseRigid(scan_to_cad), cad.points.leftCols(800));  // mm -> cm
+  scan.points =
+      0.1f * TransformPoints(InverseRigid(scan_to_cad), cad.points.leftCols(800));  // mm -> cm
   WritePly(dir / "scan.ply", scan);
-  WriteText(dir / "poses.conf", "camera 0 0 0 0 0 0 1\nbmesh scan.ply " + std::to_string(t.x()) + " " +
-                                    std::to_string(t.y()) + " " + std::to_string(t.z()) + " " +
-                                    std::to_string(q[0]) + " " + std::to_string(q[1]) + " " +
+  WriteText(dir / "poses.conf", "camera 0 0 0 0 0 0 1\nbmesh scan.ply " + std::to_string(t.x()) +
+                                    " " + std::to_string(t.y()) + " " + std::to_string(t.z()) +
+                                    " " + std::to_string(q[0]) + " " + std::to_string(q[1]) + " " +
                                     std::to_string(q[2]) + " " + std::to_string(q[3]) + "\n");
   // The scan's pose in cad units (t in mm): poses apply after the unit change.
   WriteText(dir / "m.json", R"({"name": "t", "root": ".", "pairs": [
@@ -401,7 +410,8 @@ TEST(P3Manifest, BadManifestsNameTheProblem) {
 // The shipped bunny manifest, checked against the real scans when the development
 // data is present: the ground truth puts each scan within a few mm of the reconstruction.
 TEST(P3Manifest, StanfordBunnyGroundTruthFitsTheReconstruction) {
-  const std::filesystem::path manifest = std::filesystem::path(R3PM_SOURCE_DIR) / "bench/manifests/stanford_bunny.json";
+  const std::filesystem::path manifest =
+      std::filesystem::path(R3PM_SOURCE_DIR) / "bench/manifests/stanford_bunny.json";
   Manifest m;
   try {
     m = ReadManifest(manifest);
@@ -416,7 +426,8 @@ TEST(P3Manifest, StanfordBunnyGroundTruthFitsTheReconstruction) {
     Points every20(3, scan.size() / 20);
     for (Eigen::Index i = 0; i < every20.cols(); ++i) every20.col(i) = scan.points.col(20 * i);
     std::vector<float> d;
-    for (const auto& n : tree.NearestAll(TransformPoints(e.poses.front(), every20))) d.push_back(std::sqrt(n.squared_distance));
+    for (const auto& n : tree.NearestAll(TransformPoints(e.poses.front(), every20)))
+      d.push_back(std::sqrt(n.squared_distance));
     std::nth_element(d.begin(), d.begin() + static_cast<long>(d.size() / 2), d.end());
     EXPECT_LT(d[d.size() / 2], 0.002) << e.scan << ": median distance in metres";
   }

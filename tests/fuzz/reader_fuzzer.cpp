@@ -10,8 +10,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
-    const r3pm::io::MeshData mesh =
-        r3pm::io::R3PM_FUZZ_READER("fuzz-input", std::string_view(reinterpret_cast<const char*>(data), size));
+    const r3pm::io::MeshData mesh = r3pm::io::R3PM_FUZZ_READER(
+        "fuzz-input", std::string_view(reinterpret_cast<const char*>(data), size));
     (void)mesh;
   } catch (const r3pm::Error&) {
   }

@@ -17,7 +17,9 @@ const r3pm::CadModel& Cube() {
     surface.points.resize(3, 512);
     for (int i = 0; i < 512; ++i) {  // points on three faces of a 40 mm cube
       const float u = static_cast<float>(i % 16) * 2.5f, v = static_cast<float>(i / 16 % 16) * 2.5f;
-      surface.points.col(i) = i < 170 ? Eigen::Vector3f(u, v, 0) : i < 340 ? Eigen::Vector3f(u, 0, v) : Eigen::Vector3f(0, u, v);
+      surface.points.col(i) = i < 170   ? Eigen::Vector3f(u, v, 0)
+                              : i < 340 ? Eigen::Vector3f(u, 0, v)
+                                        : Eigen::Vector3f(0, u, v);
     }
     return r3pm::CadLibrary::BuildModel("cube", surface, 0, nullptr, r3pm::CadLibrarySettings{});
   }();
@@ -30,7 +32,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   r3pm::v1::ScanHeader header;
   if (!header.ParseFromArray(data, static_cast<int>(size))) return 0;
   try {
-    const r3pm::RegistrationOptions options = r3pm::server::OptionsFromHeader(header, Cube(), r3pm::RegistrationOptions{});
+    const r3pm::RegistrationOptions options =
+        r3pm::server::OptionsFromHeader(header, Cube(), r3pm::RegistrationOptions{});
     r3pm::ValidateOptions(options);
   } catch (const r3pm::server::RequestError&) {
   } catch (const r3pm::Error&) {

@@ -23,9 +23,12 @@ Points Corner(int n, uint64_t seed, float max_x = 3, float noise = 0) {
   for (int i = 0; i < n;) {
     Eigen::Vector3f x;
     const float pick = u() * 3.8f;  // by area
-    if (pick < 2.0f) x << 2 * u(), u(), 0;
-    else if (pick < 3.2f) x << 2 * u(), 0, 0.6f * u();
-    else x << 2, u(), 0.6f * u();
+    if (pick < 2.0f)
+      x << 2 * u(), u(), 0;
+    else if (pick < 3.2f)
+      x << 2 * u(), 0, 0.6f * u();
+    else
+      x << 2, u(), 0.6f * u();
     if (x.x() >= max_x) continue;
     x += noise * Eigen::Vector3f(u() - 0.5f, u() - 0.5f, u() - 0.5f);
     p.col(i++) = x;
@@ -51,7 +54,8 @@ double LineAngleDeg(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
 double ClosestDeg(const std::vector<Eigen::Matrix3f>& rotations, const Eigen::Matrix3f& truth) {
   double best = 180;
   for (const Eigen::Matrix3f& r : rotations)
-    best = std::min(best, Eigen::AngleAxisd((r.transpose() * truth).cast<double>()).angle() * 180.0 / std::numbers::pi);
+    best = std::min(best, Eigen::AngleAxisd((r.transpose() * truth).cast<double>()).angle() *
+                              180.0 / std::numbers::pi);
   return best;
 }
 
@@ -70,7 +74,8 @@ TEST(DominantFaceDirections, FindsTheThreeFacesOfATurnedCornerLargestFirst) {
   const Points corner = kTurn * Corner(3000, 1, 3, 0.005f);
   const std::vector<FaceDirection> faces = DominantFaceDirections(corner);
   ASSERT_EQ(faces.size(), 3u);
-  const Eigen::Vector3f normals[] = {kTurn * Eigen::Vector3f::UnitZ(), kTurn * Eigen::Vector3f::UnitY(),
+  const Eigen::Vector3f normals[] = {kTurn * Eigen::Vector3f::UnitZ(),
+                                     kTurn * Eigen::Vector3f::UnitY(),
                                      kTurn * Eigen::Vector3f::UnitX()};
   const double area_share[] = {2.0 / 3.8, 1.2 / 3.8, 0.6 / 3.8};
   for (size_t i = 0; i < 3; ++i) {
@@ -92,7 +97,8 @@ TEST(DominantFaceDirectionsOfNormals, CountsANarrowFaceThatFittedNormalsStraddle
   // A 0.05-wide strip along a large plate (a plate's edge face): each of its
   // normals is exact, so it is a direction of its own with its share.
   Normals normals(3, 1000);
-  for (int i = 0; i < 1000; ++i) normals.col(i) = kTurn * (i < 900 ? Eigen::Vector3f::UnitZ() : Eigen::Vector3f::UnitY());
+  for (int i = 0; i < 1000; ++i)
+    normals.col(i) = kTurn * (i < 900 ? Eigen::Vector3f::UnitZ() : Eigen::Vector3f::UnitY());
   const std::vector<FaceDirection> faces = DominantFaceDirectionsOfNormals(normals);
   ASSERT_EQ(faces.size(), 2u);
   EXPECT_LT(LineAngleDeg(faces[0].direction, kTurn * Eigen::Vector3f::UnitZ()), 0.1);
@@ -110,7 +116,8 @@ TEST(FaceOrientationHypotheses, IncludeTheTruthForAScanOfTwoFaces) {
   const Points scan = kTurn * Corner(1024, 5, 1.9f, 0.01f);
   const std::vector<FaceDirection> scan_faces = DominantFaceDirections(scan, kScanFaceDirections);
   ASSERT_EQ(scan_faces.size(), 2u);
-  const std::vector<Eigen::Matrix3f> rotations = FaceOrientationHypotheses(scan_faces, DominantFaceDirections(part));
+  const std::vector<Eigen::Matrix3f> rotations =
+      FaceOrientationHypotheses(scan_faces, DominantFaceDirections(part));
   EXPECT_LT(ClosestDeg(rotations, kTurn.transpose()), 3.0);
   // Two perpendicular directions matched to the part's three: 6 ordered pairs,
   // 2 sign pairings each that keep the angle.
@@ -132,8 +139,9 @@ TEST(FaceOrientationHypotheses, TurnAboutTheOnlyFaceAScanSees) {
   EXPECT_LT(ClosestDeg(rotations, kTurn.transpose()), 15.0 + 0.1);  // half a step
   for (const Eigen::Matrix3f& r : rotations) {
     const Eigen::Vector3f mapped = r * scan[0].direction;
-    const double to_part = std::min({LineAngleDeg(mapped, part[0].direction), LineAngleDeg(mapped, part[1].direction),
-                                     LineAngleDeg(mapped, part[2].direction)});
+    const double to_part =
+        std::min({LineAngleDeg(mapped, part[0].direction), LineAngleDeg(mapped, part[1].direction),
+                  LineAngleDeg(mapped, part[2].direction)});
     EXPECT_LT(to_part, 0.1);  // float acos near 1
   }
 }
@@ -141,12 +149,15 @@ TEST(FaceOrientationHypotheses, TurnAboutTheOnlyFaceAScanSees) {
 TEST(FaceOrientationHypotheses, AreDistinctBoundedAndDeterministic) {
   const std::vector<FaceDirection> part = DominantFaceDirections(Corner(4096, 7));
   const std::vector<FaceDirection> scan = DominantFaceDirections(kTurn * Corner(2048, 8));
-  const std::vector<Eigen::Matrix3f> all = FaceOrientationHypotheses(scan, part, {.distinct_deg = 5.0});
+  const std::vector<Eigen::Matrix3f> all =
+      FaceOrientationHypotheses(scan, part, {.distinct_deg = 5.0});
   ASSERT_FALSE(all.empty());
   for (size_t i = 0; i < all.size(); ++i)
     for (size_t j = 0; j < i; ++j)
-      EXPECT_GE(Eigen::AngleAxisf(all[i].transpose() * all[j]).angle() * 180.0 / std::numbers::pi, 5.0 - 1e-3);
-  const std::vector<Eigen::Matrix3f> again = FaceOrientationHypotheses(scan, part, {.distinct_deg = 5.0});
+      EXPECT_GE(Eigen::AngleAxisf(all[i].transpose() * all[j]).angle() * 180.0 / std::numbers::pi,
+                5.0 - 1e-3);
+  const std::vector<Eigen::Matrix3f> again =
+      FaceOrientationHypotheses(scan, part, {.distinct_deg = 5.0});
   ASSERT_EQ(again.size(), all.size());
   for (size_t i = 0; i < all.size(); ++i) EXPECT_TRUE(again[i].isApprox(all[i], 0.0f)) << i;
   EXPECT_EQ(FaceOrientationHypotheses(scan, part, {.max_hypotheses = 2}).size(), 2u);
@@ -161,25 +172,42 @@ TEST(FaceOrientations, RefuseBadInputWithItsReason) {
   const Points ok = Corner(100, 9);
   ExpectRefused([&] { DominantFaceDirections(ok, {.neighbours = 3}); }, "neighbours");
   ExpectRefused([&] { DominantFaceDirections(ok, {.neighbours = 257}); }, "neighbours");
-  ExpectRefused([&] { DominantFaceDirections(ok, {.max_surface_variation = 0}); }, "max_surface_variation");
-  ExpectRefused([&] { DominantFaceDirections(ok, {.max_surface_variation = 0.5}); }, "max_surface_variation");
+  ExpectRefused([&] { DominantFaceDirections(ok, {.max_surface_variation = 0}); },
+                "max_surface_variation");
+  ExpectRefused([&] { DominantFaceDirections(ok, {.max_surface_variation = 0.5}); },
+                "max_surface_variation");
   ExpectRefused([&] { DominantFaceDirections(ok, {.cluster_deg = 0}); }, "cluster_deg");
   ExpectRefused([&] { DominantFaceDirections(ok, {.cluster_deg = 46}); }, "cluster_deg");
   ExpectRefused([&] { DominantFaceDirections(ok, {.max_directions = 0}); }, "max_directions");
   ExpectRefused([&] { DominantFaceDirections(ok, {.min_share = -0.1}); }, "min_share");
-  ExpectRefused([&] { DominantFaceDirections(ok, {.min_share = std::numeric_limits<double>::quiet_NaN()}); },
-                "min_share");
-  ExpectRefused([&] { DominantFaceDirections(ok, {.max_cluster_normals = 0}); }, "max_cluster_normals");
+  ExpectRefused(
+      [&] { DominantFaceDirections(ok, {.min_share = std::numeric_limits<double>::quiet_NaN()}); },
+      "min_share");
+  ExpectRefused([&] { DominantFaceDirections(ok, {.max_cluster_normals = 0}); },
+                "max_cluster_normals");
 
-  const std::vector<FaceDirection> unit = {{Eigen::Vector3f::UnitZ(), 0.5}, {Eigen::Vector3f::UnitX(), 0.3}};
-  ExpectRefused([&] { FaceOrientationHypotheses({{Eigen::Vector3f(0, 0, 2), 0.5}}, unit); }, "not a unit vector");
-  ExpectRefused([&] { FaceOrientationHypotheses(unit, {{Eigen::Vector3f(NAN, 0, 1), 0.5}}); }, "not a unit vector");
-  ExpectRefused([&] { FaceOrientationHypotheses(unit, unit, {.angle_tolerance_deg = 0}); }, "angle_tolerance_deg");
-  ExpectRefused([&] { FaceOrientationHypotheses(unit, unit, {.min_pair_angle_deg = 90}); }, "min_pair_angle_deg");
+  const std::vector<FaceDirection> unit = {{Eigen::Vector3f::UnitZ(), 0.5},
+                                           {Eigen::Vector3f::UnitX(), 0.3}};
+  ExpectRefused(
+      [&] {
+        FaceOrientationHypotheses({{Eigen::Vector3f(0, 0, 2), 0.5}}, unit);
+      },
+      "not a unit vector");
+  ExpectRefused(
+      [&] {
+        FaceOrientationHypotheses(unit, {{Eigen::Vector3f(NAN, 0, 1), 0.5}});
+      },
+      "not a unit vector");
+  ExpectRefused([&] { FaceOrientationHypotheses(unit, unit, {.angle_tolerance_deg = 0}); },
+                "angle_tolerance_deg");
+  ExpectRefused([&] { FaceOrientationHypotheses(unit, unit, {.min_pair_angle_deg = 90}); },
+                "min_pair_angle_deg");
   ExpectRefused([&] { FaceOrientationHypotheses(unit, unit, {.axis_steps = 0}); }, "axis_steps");
   ExpectRefused([&] { FaceOrientationHypotheses(unit, unit, {.axis_steps = 361}); }, "axis_steps");
-  ExpectRefused([&] { FaceOrientationHypotheses(unit, unit, {.distinct_deg = -1}); }, "distinct_deg");
-  ExpectRefused([&] { FaceOrientationHypotheses(unit, unit, {.max_hypotheses = 0}); }, "max_hypotheses");
+  ExpectRefused([&] { FaceOrientationHypotheses(unit, unit, {.distinct_deg = -1}); },
+                "distinct_deg");
+  ExpectRefused([&] { FaceOrientationHypotheses(unit, unit, {.max_hypotheses = 0}); },
+                "max_hypotheses");
 }
 
 }  // namespace

@@ -129,21 +129,25 @@ TEST(KdTree, KNearestReturnsWholeTreeWhenKExceedsSize) {
 
 // KNearestWithin is KNearest cut at the radius: the same points in the same order,
 // also where a lattice makes many distances equal.
-void ExpectKNearestWithinIsCutKNearest(const Points& points, const Points& queries, int k, float radius) {
+void ExpectKNearestWithinIsCutKNearest(const Points& points, const Points& queries, int k,
+                                       float radius) {
   const KdTree tree(points);
   size_t cut_somewhere = 0;
   for (Eigen::Index j = 0; j < queries.cols(); ++j) {
     std::vector<Neighbor> expected = tree.KNearest(queries.col(j), k);
     const size_t all = expected.size();
-    expected.erase(std::find_if(expected.begin(), expected.end(),
-                                [&](const Neighbor& n) { return n.squared_distance > radius * radius; }),
-                   expected.end());
+    expected.erase(
+        std::find_if(expected.begin(), expected.end(),
+                     [&](const Neighbor& n) { return n.squared_distance > radius * radius; }),
+        expected.end());
     cut_somewhere += expected.size() < all;
     const std::vector<Neighbor> got = tree.KNearestWithin(queries.col(j), k, radius);
     ASSERT_EQ(got.size(), expected.size()) << "query " << j;
     for (size_t r = 0; r < got.size(); ++r) {
-      EXPECT_FLOAT_EQ(got[r].squared_distance, expected[r].squared_distance) << "query " << j << " rank " << r;
-      EXPECT_NEAR(TrueSquaredDistance(points, got[r].index, queries.col(j)), got[r].squared_distance, 1e-6f);
+      EXPECT_FLOAT_EQ(got[r].squared_distance, expected[r].squared_distance)
+          << "query " << j << " rank " << r;
+      EXPECT_NEAR(TrueSquaredDistance(points, got[r].index, queries.col(j)),
+                  got[r].squared_distance, 1e-6f);
     }
   }
   EXPECT_GT(cut_somewhere, 0u) << "the radius never cut: the test would not see a pruning error";

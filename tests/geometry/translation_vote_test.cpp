@@ -21,9 +21,12 @@ Points Corner(int n, uint64_t seed, float min_x = -1, float noise = 0) {
   for (int i = 0; i < n;) {
     Eigen::Vector3f x;
     const float pick = u() * 3.8f;  // by area: 2, 1.2, 0.6
-    if (pick < 2.0f) x << 2 * u(), u(), 0;
-    else if (pick < 3.2f) x << 2 * u(), 0, 0.6f * u();
-    else x << 2, u(), 0.6f * u();
+    if (pick < 2.0f)
+      x << 2 * u(), u(), 0;
+    else if (pick < 3.2f)
+      x << 2 * u(), 0, 0.6f * u();
+    else
+      x << 2, u(), 0.6f * u();
     if (x.x() < min_x) continue;
     x += noise * Eigen::Vector3f(u() - 0.5f, u() - 0.5f, u() - 0.5f);
     p.col(i++) = x;
@@ -34,7 +37,8 @@ Points Corner(int n, uint64_t seed, float min_x = -1, float noise = 0) {
 TEST(VoteTranslations, FindsTheShiftOfAPartialNoisyView) {
   const Points target = Corner(2048, 1);
   const Eigen::Vector3f shift(0.9f, -0.3f, 0.2f);
-  const Points source = Corner(400, 2, 1.0f, 0.01f).colwise() - shift;  // other points than the target's
+  const Points source =
+      Corner(400, 2, 1.0f, 0.01f).colwise() - shift;  // other points than the target's
   const std::vector<TranslationPeak> peaks = VoteTranslations(source, target);
   ASSERT_FALSE(peaks.empty());
   EXPECT_LT((peaks[0].translation - shift).norm(), 0.02) << peaks[0].translation.transpose();
@@ -97,7 +101,8 @@ TEST(VoteTranslations, SurvivesAnAstronomicallyFarPoint) {
 
 TEST(VoteTranslations, RefusesBadInputWithItsReason) {
   const Points good = Corner(64, 7);
-  const auto message = [&](const Points& s, const Points& t, const TranslationVoteOptions& o) -> std::string {
+  const auto message = [&](const Points& s, const Points& t,
+                           const TranslationVoteOptions& o) -> std::string {
     try {
       VoteTranslations(s, t, o);
     } catch (const Error& e) {

@@ -2,6 +2,8 @@
 // stop end; the record of what ran; the settings' checks; placements that
 // differ only by the part's symmetry.
 
+#include "r3pm/hypotheses/search.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -10,7 +12,6 @@
 #include "r3pm/common/error.h"
 #include "r3pm/common/rigid.h"
 #include "r3pm/geometry/preprocess.h"
-#include "r3pm/hypotheses/search.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/pipeline/cad_library.h"
 #include "r3pm/synth/depth_camera.h"
@@ -21,16 +22,19 @@ namespace {
 class SearchTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    cad_ = CadLibrary::BuildModel("angle_bracket",
-                                  ReadMesh(std::string(R3PM_DEFAULT_CAD_DIR) + "/angle_bracket.ply"), nullptr, {});
-    const DepthFrame frame =
-        SimulateDepthFrame(ReadMesh(std::string(R3PM_DEFAULT_CAD_DIR) + "/angle_bracket.ply"), {}, 11);
+    cad_ = CadLibrary::BuildModel(
+        "angle_bracket", ReadMesh(std::string(R3PM_DEFAULT_CAD_DIR) + "/angle_bracket.ply"),
+        nullptr, {});
+    const DepthFrame frame = SimulateDepthFrame(
+        ReadMesh(std::string(R3PM_DEFAULT_CAD_DIR) + "/angle_bracket.ply"), {}, 11);
     const Eigen::Matrix4d n = SimilarityMatrix(cad_->normalization);
     PointCloud cloud;
     cloud.points = TransformPoints(n, frame.cloud.points);
     scan_ = new Points(Subsample(cloud, 1024, SubsampleMethod::kRandom, 1).points);
     verification_ = new Points(Subsample(cloud, 4096, SubsampleMethod::kRandom, 2).points);
-    truth_ = (n * InverseRigid(frame.camera_from_part) * SimilarityMatrix(cad_->normalization.Inverse())).cast<float>();
+    truth_ =
+        (n * InverseRigid(frame.camera_from_part) * SimilarityMatrix(cad_->normalization.Inverse()))
+            .cast<float>();
   }
   static void TearDownTestSuite() {
     delete scan_;
@@ -44,7 +48,8 @@ class SearchTest : public ::testing::Test {
     return input;
   }
   static double RotationOff(const Eigen::Matrix4f& a, const Eigen::Matrix4f& b) {
-    const double c = ((a.topLeftCorner<3, 3>() * b.topLeftCorner<3, 3>().transpose()).trace() - 1.0) / 2.0;
+    const double c =
+        ((a.topLeftCorner<3, 3>() * b.topLeftCorner<3, 3>().transpose()).trace() - 1.0) / 2.0;
     return std::acos(std::clamp(c, -1.0, 1.0)) * 180.0 / std::numbers::pi;
   }
   static std::shared_ptr<const CadModel> cad_;
@@ -61,7 +66,8 @@ TEST_F(SearchTest, ARightEstimateIsAlignedOnceItsFlipsAreRuledOut) {
   HypothesisSettings settings;
   settings.budget_ms = 60000;
   const SearchResult r = SearchHypotheses(Input(truth_), FineSettings{}, settings);
-  EXPECT_EQ(r.verdict.status, VerdictStatus::kAligned) << r.verdict.score << " margin " << r.verdict.margin;
+  EXPECT_EQ(r.verdict.status, VerdictStatus::kAligned)
+      << r.verdict.score << " margin " << r.verdict.margin;
   EXPECT_LT(RotationOff(r.best.fine.transform, truth_), 2.0);
   EXPECT_EQ(r.best.source, HypothesisSource::kNetwork);
   // Stopped by the verdict right after the flips (the first chance it has):
@@ -110,7 +116,8 @@ TEST_F(SearchTest, AnEstimateTurnedEndForEndIsFoundByTheFlips) {
   Eigen::Matrix4f turn = Eigen::Matrix4f::Identity();
   turn.topLeftCorner<3, 3>() =
       Eigen::AngleAxisf(std::numbers::pi_v<float>, cad_->principal_axes.col(2)).toRotationMatrix();
-  turn.topRightCorner<3, 1>() = cad_->fine_centroid - turn.topLeftCorner<3, 3>() * cad_->fine_centroid;
+  turn.topRightCorner<3, 1>() =
+      cad_->fine_centroid - turn.topLeftCorner<3, 3>() * cad_->fine_centroid;
   HypothesisSettings settings;
   settings.budget_ms = 60000;
   settings.sources = SourceBit(HypothesisSource::kSymmetricFlips);
@@ -149,7 +156,8 @@ TEST_F(SearchTest, PlacementsThatDifferBySymmetryAreTheSame) {
   const Eigen::Matrix4f pose = Eigen::Matrix4f::Identity();
   EXPECT_TRUE(SamePlacement(pose, s * pose, *flange, 2.0, 0.02));
   Eigen::Matrix4f turned = Eigen::Matrix4f::Identity();
-  turned.topLeftCorner<3, 3>() = Eigen::AngleAxisf(0.5f, Eigen::Vector3f(1, 0, 0)).toRotationMatrix();
+  turned.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisf(0.5f, Eigen::Vector3f(1, 0, 0)).toRotationMatrix();
   EXPECT_FALSE(SamePlacement(pose, turned, *flange, 10.0, 0.1));
 }
 
@@ -168,7 +176,8 @@ TEST(HypothesisSettings, OutOfRangeFieldsAreNamed) {
   };
   HypothesisSettings{}.Validate();
   fails([](HypothesisSettings& s) { s.budget_ms = -1; }, "budget_ms");
-  fails([](HypothesisSettings& s) { s.budget_ms = std::numeric_limits<double>::quiet_NaN(); }, "budget_ms");
+  fails([](HypothesisSettings& s) { s.budget_ms = std::numeric_limits<double>::quiet_NaN(); },
+        "budget_ms");
   fails([](HypothesisSettings& s) { s.budget_ms = 1e9; }, "budget_ms");
   fails([](HypothesisSettings& s) { s.sources = 1u << 20; }, "sources");
   fails([](HypothesisSettings& s) { s.probe_points = 8; }, "probe_points");

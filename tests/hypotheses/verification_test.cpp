@@ -3,6 +3,8 @@
 // end for end scores lower even where it lays the scan on the surface; a scan
 // in any other frame gets no visibility term; the tolerance follows the noise.
 
+#include "r3pm/hypotheses/verification.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -12,7 +14,6 @@
 #include "r3pm/common/error.h"
 #include "r3pm/common/rigid.h"
 #include "r3pm/geometry/preprocess.h"
-#include "r3pm/hypotheses/verification.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/pipeline/cad_library.h"
 #include "r3pm/refine/fine_registration.h"
@@ -43,7 +44,9 @@ class VerificationTest : public ::testing::Test {
     Frame f;
     f.scan = Subsample(cloud, 4096, SubsampleMethod::kRandom, seed).points;
     f.sensor = cad_->normalization.translation;
-    f.truth = (n * InverseRigid(frame.camera_from_part) * SimilarityMatrix(cad_->normalization.Inverse())).cast<float>();
+    f.truth =
+        (n * InverseRigid(frame.camera_from_part) * SimilarityMatrix(cad_->normalization.Inverse()))
+            .cast<float>();
     return f;
   }
   static double Tau() { return 0.01 * cad_->bounding_box_diagonal * cad_->normalization.scale; }
@@ -85,8 +88,11 @@ TEST_F(VerificationTest, APartTurnedEndForEndScoresBelowTheTruth) {
     const auto source = FineSource::Build(f.scan, fine);
     for (int axis = 0; axis < 3; ++axis) {
       Eigen::Matrix4f turn = Eigen::Matrix4f::Identity();
-      turn.topLeftCorner<3, 3>() = Eigen::AngleAxisf(std::numbers::pi_v<float>, cad_->principal_axes.col(axis)).toRotationMatrix();
-      turn.topRightCorner<3, 1>() = cad_->fine_centroid - turn.topLeftCorner<3, 3>() * cad_->fine_centroid;
+      turn.topLeftCorner<3, 3>() =
+          Eigen::AngleAxisf(std::numbers::pi_v<float>, cad_->principal_axes.col(axis))
+              .toRotationMatrix();
+      turn.topRightCorner<3, 1>() =
+          cad_->fine_centroid - turn.topLeftCorner<3, 3>() * cad_->fine_centroid;
       const FineResult flipped = RefineAlignment(*source, *cad_->fine_target, turn * f.truth, fine);
       const VerificationScore s = verifier.Score(flipped.transform, Verifier::Detail::kFull);
       EXPECT_LT(s.score, truth) << seed << " axis " << axis;
@@ -101,10 +107,13 @@ TEST_F(VerificationTest, AScanInAnotherFrameHasNoViewpoint) {
   // and seen from there the scan hides parts of itself.
   const Frame f = MakeFrame(5);
   Eigen::Matrix4f motion = Eigen::Matrix4f::Identity();
-  motion.topLeftCorner<3, 3>() = Eigen::AngleAxisf(1.2f, Eigen::Vector3f(1, 2, 3).normalized()).toRotationMatrix();
+  motion.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisf(1.2f, Eigen::Vector3f(1, 2, 3).normalized()).toRotationMatrix();
   const Eigen::Vector3f centroid = f.scan.rowwise().mean();
-  motion.topRightCorner<3, 1>() = -motion.topLeftCorner<3, 3>() * centroid;  // centred on the origin
-  const Points moved = (motion.topLeftCorner<3, 3>() * f.scan).colwise() + motion.topRightCorner<3, 1>();
+  motion.topRightCorner<3, 1>() =
+      -motion.topLeftCorner<3, 3>() * centroid;  // centred on the origin
+  const Points moved =
+      (motion.topLeftCorner<3, 3>() * f.scan).colwise() + motion.topRightCorner<3, 1>();
   const Verifier verifier(moved, *cad_, Eigen::Vector3f::Zero(), Tau(), 256);
   EXPECT_FALSE(verifier.has_viewpoint());
   const Eigen::Matrix4f pose = f.truth * InverseRigid(motion.cast<double>()).cast<float>();
@@ -134,7 +143,8 @@ TEST(ScanNoise, APlaneWithGaussianNoiseGivesItsSigma) {
   std::normal_distribution<float> noise(0.0f, 0.01f);
   std::uniform_real_distribution<float> coordinate(-1.0f, 1.0f);
   Points plane(3, 20000);
-  for (Eigen::Index i = 0; i < plane.cols(); ++i) plane.col(i) << coordinate(rng), coordinate(rng), noise(rng);
+  for (Eigen::Index i = 0; i < plane.cols(); ++i)
+    plane.col(i) << coordinate(rng), coordinate(rng), noise(rng);
   const ScanNoise n = EstimateScanNoise(plane);
   // The plane fitted to 13 points absorbs some of the noise: a little below sigma.
   EXPECT_GT(n.sigma, 0.006);
@@ -148,7 +158,8 @@ TEST_F(VerificationTest, BadInputIsRefused) {
   const Frame f = MakeFrame(1);
   EXPECT_THROW(Verifier(f.scan.leftCols(10), *cad_, f.sensor, Tau(), 256), Error);
   EXPECT_THROW(Verifier(f.scan, *cad_, f.sensor, 0.0, 256), Error);
-  EXPECT_THROW(Verifier(f.scan, *cad_, f.sensor, std::numeric_limits<double>::infinity(), 256), Error);
+  EXPECT_THROW(Verifier(f.scan, *cad_, f.sensor, std::numeric_limits<double>::infinity(), 256),
+               Error);
   Points bad = f.scan;
   bad(0, 0) = std::numeric_limits<float>::quiet_NaN();
   EXPECT_THROW(Verifier(bad, *cad_, f.sensor, Tau(), 256), Error);

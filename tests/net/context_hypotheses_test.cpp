@@ -29,14 +29,16 @@ struct Scene {
 // first `kept` points, turned by `degrees`, shifted and in another order. Each
 // source point carries its CAD point's descriptor (slightly perturbed) with
 // probability `right`, else a random one, so about 1 - right of the matches are wrong.
-Scene MakeScene(double degrees, double right, uint64_t seed, Eigen::Index points = 400, Eigen::Index kept = 280) {
+Scene MakeScene(double degrees, double right, uint64_t seed, Eigen::Index points = 400,
+                Eigen::Index kept = 280) {
   constexpr Eigen::Index kDim = 16;
   Rng rng(seed);
   Scene s;
   s.cad = SmoothCloud(points, seed);
   s.cad_descriptors.resize(kDim, points);
   for (Eigen::Index j = 0; j < points; ++j)
-    for (Eigen::Index d = 0; d < kDim; ++d) s.cad_descriptors(d, j) = static_cast<float>(rng.Uniform(-1, 1));
+    for (Eigen::Index d = 0; d < kDim; ++d)
+      s.cad_descriptors(d, j) = static_cast<float>(rng.Uniform(-1, 1));
   s.rotation = Rotation(degrees, {0.2, -0.9, 0.4});
   s.translation = {0.3f, -0.1f, 0.2f};
   // source = R^T (cad - t): the pose to find maps source onto CAD by (R, t).
@@ -47,8 +49,9 @@ Scene MakeScene(double degrees, double right, uint64_t seed, Eigen::Index points
     s.source.col(k) = s.rotation.transpose() * (s.cad.col(j) - s.translation);
     const bool keeps = rng.Uniform() < right;
     for (Eigen::Index d = 0; d < kDim; ++d)
-      s.source_descriptors(d, k) = keeps ? s.cad_descriptors(d, j) + static_cast<float>(rng.Normal(0, 0.02))
-                                         : static_cast<float>(rng.Uniform(-1, 1));
+      s.source_descriptors(d, k) =
+          keeps ? s.cad_descriptors(d, j) + static_cast<float>(rng.Normal(0, 0.02))
+                : static_cast<float>(rng.Uniform(-1, 1));
   }
   return s;
 }
@@ -75,13 +78,17 @@ TEST(ContextHypotheses, AreDistinctAndBestSupportedFirst) {
   const Scene s = MakeScene(90.0, 0.5, 5);
   ContextHypothesisOptions o;
   o.max_hypotheses = 6;
-  const std::vector<PoseHypothesis> found = ContextHypotheses(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o);
+  const std::vector<PoseHypothesis> found =
+      ContextHypotheses(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o);
   ASSERT_GE(found.size(), 2u);
   ASSERT_LE(found.size(), 6u);
   for (size_t i = 1; i < found.size(); ++i) {
     EXPECT_LE(found[i].inliers, found[i - 1].inliers);
-    EXPECT_GT(RotationErrorDegrees(found[i].transform.topLeftCorner<3, 3>(), found[0].transform.topLeftCorner<3, 3>()) +
-                  100.0 * (found[i].transform.topRightCorner<3, 1>() - found[0].transform.topRightCorner<3, 1>()).norm(),
+    EXPECT_GT(RotationErrorDegrees(found[i].transform.topLeftCorner<3, 3>(),
+                                   found[0].transform.topLeftCorner<3, 3>()) +
+                  100.0 * (found[i].transform.topRightCorner<3, 1>() -
+                           found[0].transform.topRightCorner<3, 1>())
+                              .norm(),
               1.0)
         << "hypothesis " << i << " repeats the first";
   }
@@ -99,7 +106,8 @@ TEST(ContextHypotheses, AreDeterministicForASeed) {
     EXPECT_TRUE(a[i].transform == b[i].transform);
   }
   o.seed = 43;  // another draw finds the same pose
-  ExpectPose(ContextHypotheses(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o).front(), s, 1.0, 0.02f);
+  ExpectPose(ContextHypotheses(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o).front(),
+             s, 1.0, 0.02f);
 }
 
 TEST(ContextHypotheses, TooFewSamplesFindNothingRatherThanGuess) {
@@ -107,13 +115,16 @@ TEST(ContextHypotheses, TooFewSamplesFindNothingRatherThanGuess) {
   const Scene s = MakeScene(30.0, 1.0, 2);
   ContextHypothesisOptions o;
   o.min_edge = 10.0f;
-  EXPECT_TRUE(ContextHypotheses(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o).empty());
+  EXPECT_TRUE(
+      ContextHypotheses(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o).empty());
 }
 
 TEST(ContextHypotheses, BadInputIsRefusedWithItsReason) {
   const Scene s = MakeScene(30.0, 1.0, 4);
-  const auto call = [&](const Points& src, const Eigen::MatrixXf& sd, const Points& cad, const Eigen::MatrixXf& cd,
-                        const ContextHypothesisOptions& o = {}) { return ContextHypotheses(src, sd, cad, cd, o); };
+  const auto call = [&](const Points& src, const Eigen::MatrixXf& sd, const Points& cad,
+                        const Eigen::MatrixXf& cd, const ContextHypothesisOptions& o = {}) {
+    return ContextHypotheses(src, sd, cad, cd, o);
+  };
   const auto expect_invalid = [](const auto& f, const std::string& what) {
     try {
       f();
@@ -123,28 +134,40 @@ TEST(ContextHypotheses, BadInputIsRefusedWithItsReason) {
       EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
     }
   };
-  expect_invalid([&] { call(s.source.leftCols(2), s.source_descriptors.leftCols(2), s.cad, s.cad_descriptors); },
-                 "at least 3");
-  expect_invalid([&] { call(s.source, s.source_descriptors.leftCols(10), s.cad, s.cad_descriptors); }, "descriptors are");
-  expect_invalid([&] { call(s.source, s.source_descriptors, s.cad, s.cad_descriptors.topRows(8)); }, "rows");
+  expect_invalid(
+      [&] {
+        call(s.source.leftCols(2), s.source_descriptors.leftCols(2), s.cad, s.cad_descriptors);
+      },
+      "at least 3");
+  expect_invalid(
+      [&] { call(s.source, s.source_descriptors.leftCols(10), s.cad, s.cad_descriptors); },
+      "descriptors are");
+  expect_invalid([&] { call(s.source, s.source_descriptors, s.cad, s.cad_descriptors.topRows(8)); },
+                 "rows");
   Points nan_source = s.source;
   nan_source(1, 5) = std::numeric_limits<float>::quiet_NaN();
-  expect_invalid([&] { call(nan_source, s.source_descriptors, s.cad, s.cad_descriptors); }, "not finite");
+  expect_invalid([&] { call(nan_source, s.source_descriptors, s.cad, s.cad_descriptors); },
+                 "not finite");
   Eigen::MatrixXf inf_descriptors = s.cad_descriptors;
   inf_descriptors(0, 0) = std::numeric_limits<float>::infinity();
-  expect_invalid([&] { call(s.source, s.source_descriptors, s.cad, inf_descriptors); }, "not finite");
+  expect_invalid([&] { call(s.source, s.source_descriptors, s.cad, inf_descriptors); },
+                 "not finite");
   ContextHypothesisOptions o;
   o.iterations = 0;
-  expect_invalid([&] { call(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o); }, "iterations");
+  expect_invalid([&] { call(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o); },
+                 "iterations");
   o = {};
   o.max_hypotheses = 0;
-  expect_invalid([&] { call(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o); }, "max_hypotheses");
+  expect_invalid([&] { call(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o); },
+                 "max_hypotheses");
   o = {};
   o.inlier_distance = std::numeric_limits<float>::quiet_NaN();
-  expect_invalid([&] { call(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o); }, "inlier_distance");
+  expect_invalid([&] { call(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o); },
+                 "inlier_distance");
   o = {};
   o.edge_similarity = 1.5f;
-  expect_invalid([&] { call(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o); }, "edge_similarity");
+  expect_invalid([&] { call(s.source, s.source_descriptors, s.cad, s.cad_descriptors, o); },
+                 "edge_similarity");
 }
 
 }  // namespace

@@ -24,7 +24,8 @@ Points Moved(const Points& p, const Eigen::Matrix3f& r, const Eigen::Vector3f& t
 }
 
 Eigen::Matrix3f SomeRotation() {
-  return (Eigen::AngleAxisf(2.1f, Eigen::Vector3f(0.3f, -0.8f, 0.5f).normalized())).toRotationMatrix();
+  return (Eigen::AngleAxisf(2.1f, Eigen::Vector3f(0.3f, -0.8f, 0.5f).normalized()))
+      .toRotationMatrix();
 }
 
 TEST(LocalPairFeatures, LayoutIsFiveChannelsPerNeighbourPointMajor) {
@@ -47,7 +48,8 @@ TEST(LocalPairFeatures, LayoutIsFiveChannelsPerNeighbourPointMajor) {
 TEST(LocalPairFeatures, NoRigidMotionChangesThem) {
   const Points cloud = SmoothCloud(400, 2);
   const Eigen::MatrixXf a = LocalPairFeatures(cloud, 12, 0.25f);
-  const Eigen::MatrixXf b = LocalPairFeatures(Moved(cloud, SomeRotation(), {0.4f, -0.2f, 0.7f}), 12, 0.25f);
+  const Eigen::MatrixXf b =
+      LocalPairFeatures(Moved(cloud, SomeRotation(), {0.4f, -0.2f, 0.7f}), 12, 0.25f);
   ASSERT_EQ(a.cols(), b.cols());
   // Float rounding can swap two neighbours at equal distance rank; compare sorted
   // per point would hide that, so require almost every feature to agree exactly.
@@ -61,12 +63,13 @@ TEST(LocalPairFeatures, APlaneHasNormalsAcrossEveryDirectionAndNoCurvature) {
   Rng rng(3);
   Points plane(3, 500);
   for (Eigen::Index j = 0; j < plane.cols(); ++j)
-    plane.col(j) << static_cast<float>(rng.Uniform(-1, 1)), static_cast<float>(rng.Uniform(-1, 1)), 0.0f;
+    plane.col(j) << static_cast<float>(rng.Uniform(-1, 1)), static_cast<float>(rng.Uniform(-1, 1)),
+        0.0f;
   const Eigen::MatrixXf f = LocalPairFeatures(Moved(plane, SomeRotation(), {1, 2, 3}), 10, 0.3f);
   EXPECT_LT(f.row(1).cwiseAbs().maxCoeff(), 1e-3f);  // d lies in the plane
   EXPECT_LT(f.row(2).cwiseAbs().maxCoeff(), 1e-3f);
-  EXPECT_GT(f.row(3).minCoeff(), 1.0f - 1e-4f);      // parallel normals
-  EXPECT_LT(f.row(4).maxCoeff(), 1e-5f);             // flat
+  EXPECT_GT(f.row(3).minCoeff(), 1.0f - 1e-4f);  // parallel normals
+  EXPECT_LT(f.row(4).maxCoeff(), 1e-5f);         // flat
 }
 
 TEST(LocalPairFeatures, AnIsolatedPointRepeatsItself) {
@@ -103,7 +106,8 @@ TEST(LocalContextNet, DescriptorRowsAfterPhiAreRotationInvariant) {
   const Architecture arch = SmallContextArchitecture();
   const R3pmNet net(RandomWeights(arch, 7));
   const Points cloud = SmoothCloud(256, 6);
-  const Eigen::MatrixXf a = net.Features(cloud), b = net.Features(Moved(cloud, SomeRotation(), {0.1f, 0.2f, 0.3f}));
+  const Eigen::MatrixXf a = net.Features(cloud),
+                        b = net.Features(Moved(cloud, SomeRotation(), {0.1f, 0.2f, 0.3f}));
   ASSERT_EQ(a.rows(), arch.feature_dim());
   ASSERT_EQ(a.rows(), 32 + 24);
   const Eigen::MatrixXf la = a.bottomRows(24), lb = b.bottomRows(24);

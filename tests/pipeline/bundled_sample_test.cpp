@@ -25,8 +25,9 @@ class BundledSampleTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     net_ = LoadModelOrDefault(R3PM_DEFAULT_MODEL, false).net;
-    cad_ = CadLibrary::BuildModel("angle_bracket",
-                                  ReadMesh(std::string(R3PM_DEFAULT_CAD_DIR) + "/angle_bracket.ply"), net_.get(), {});
+    cad_ = CadLibrary::BuildModel(
+        "angle_bracket", ReadMesh(std::string(R3PM_DEFAULT_CAD_DIR) + "/angle_bracket.ply"),
+        net_.get(), {});
     const std::string samples = std::string(R3PM_SOURCE_DIR) + "/models/samples/";
     scan_ = ReadPointCloud(samples + "angle_bracket_scan.ply");
     truth_ = ReadTransform(samples + "angle_bracket_scan.pose.txt");
@@ -36,7 +37,8 @@ class BundledSampleTest : public ::testing::Test {
     const Eigen::Vector3d centroid = cad_->evaluation_points.rowwise().mean().cast<double>();
     Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
     turn.topLeftCorner<3, 3>() =
-        Eigen::AngleAxisd(degrees * std::numbers::pi / 180.0, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+        Eigen::AngleAxisd(degrees * std::numbers::pi / 180.0, Eigen::Vector3d::Unit(axis))
+            .toRotationMatrix();
     turn.topRightCorner<3, 1>() = centroid - turn.topLeftCorner<3, 3>() * centroid;
     return turn * truth_;
   }
@@ -45,7 +47,8 @@ class BundledSampleTest : public ::testing::Test {
   // Options for a start given as initial guess: no network unless asked, the
   // given sources, and a budget no machine runs out of (results do not depend
   // on the CPU's speed).
-  static RegistrationOptions From(const Eigen::Matrix4d& start, std::initializer_list<HypothesisSource> sources,
+  static RegistrationOptions From(const Eigen::Matrix4d& start,
+                                  std::initializer_list<HypothesisSource> sources,
                                   CoarseMethod coarse = CoarseMethod::kNone) {
     RegistrationOptions options;
     options.coarse = coarse;
@@ -56,10 +59,12 @@ class BundledSampleTest : public ::testing::Test {
     return options;
   }
   static bool Solved(const RegistrationResult& r) {
-    return RotationErrorDeg(truth_.topLeftCorner<3, 3>(), r.transform.topLeftCorner<3, 3>()) < 1.0 &&
-           TranslationError(truth_.topRightCorner<3, 1>(), r.transform.topRightCorner<3, 1>()) < 0.5;  // mm
+    return RotationErrorDeg(truth_.topLeftCorner<3, 3>(), r.transform.topLeftCorner<3, 3>()) <
+               1.0 &&
+           TranslationError(truth_.topRightCorner<3, 1>(), r.transform.topRightCorner<3, 1>()) <
+               0.5;  // mm
   }
-  static PointCloud scan_;       // the bundled one-sided scan of the bracket
+  static PointCloud scan_;        // the bundled one-sided scan of the bracket
   static Eigen::Matrix4d truth_;  // its scan -> CAD pose
 };
 std::shared_ptr<const R3pmNet> BundledSampleTest::net_;
@@ -88,11 +93,13 @@ TEST_F(BundledSampleTest, LocalShiftsLeaveTheWrongFaceOfAPlate) {
   Eigen::Matrix4d start = truth_;
   start(2, 3) -= 6.0;
   const Registrar registrar(net_);
-  const RegistrationResult stuck = registrar.Register(scan_, *cad_, From(start, {HypothesisSource::kNetwork}));
-  EXPECT_FALSE(Solved(stuck)) << "the start must be a wrong-face minimum for this test to mean anything";
+  const RegistrationResult stuck =
+      registrar.Register(scan_, *cad_, From(start, {HypothesisSource::kNetwork}));
+  EXPECT_FALSE(Solved(stuck))
+      << "the start must be a wrong-face minimum for this test to mean anything";
   EXPECT_EQ(stuck.record.hypotheses, 1);
-  const RegistrationResult shifted =
-      registrar.Register(scan_, *cad_, From(start, {HypothesisSource::kNetwork, HypothesisSource::kLocalShifts}));
+  const RegistrationResult shifted = registrar.Register(
+      scan_, *cad_, From(start, {HypothesisSource::kNetwork, HypothesisSource::kLocalShifts}));
   EXPECT_TRUE(Solved(shifted));
   EXPECT_EQ(shifted.record.winner, HypothesisSource::kLocalShifts);
   EXPECT_GT(shifted.verdict.score, stuck.verdict.score + 0.05);
@@ -114,7 +121,8 @@ TEST_F(BundledSampleTest, LocalTurnsRecoverAStartOffAboutOneAxis) {
     EXPECT_GT(turned.quality.fitness, 0.95) << axis;
     ++rescued;
   }
-  EXPECT_GE(rescued, 1) << "the shifts reached the truth from every turn: the test would mean nothing";
+  EXPECT_GE(rescued, 1)
+      << "the shifts reached the truth from every turn: the test would mean nothing";
 }
 
 TEST_F(BundledSampleTest, FarShiftsReachAStartThatSlidFarAlongThePart) {
@@ -128,14 +136,17 @@ TEST_F(BundledSampleTest, FarShiftsReachAStartThatSlidFarAlongThePart) {
   for (int axis = 0; axis < 3; ++axis) {
     Eigen::Matrix4d start = truth_;
     start.topRightCorner<3, 1>() += 3.5 * step_cad * axes.col(axis).cast<double>();
-    const RegistrationResult stuck = registrar.Register(scan_, *cad_, From(start, {HypothesisSource::kNetwork}));
+    const RegistrationResult stuck =
+        registrar.Register(scan_, *cad_, From(start, {HypothesisSource::kNetwork}));
     if (Solved(stuck)) continue;  // GICP alone got there along this axis
-    const RegistrationResult far = registrar.Register(scan_, *cad_, From(start, {HypothesisSource::kFarShifts}));
+    const RegistrationResult far =
+        registrar.Register(scan_, *cad_, From(start, {HypothesisSource::kFarShifts}));
     EXPECT_TRUE(Solved(far)) << axis;
     EXPECT_EQ(far.record.winner, HypothesisSource::kFarShifts) << axis;
     ++rescued;
   }
-  EXPECT_GE(rescued, 2) << "GICP alone reached the truth along most axes: the test would mean little";
+  EXPECT_GE(rescued, 2)
+      << "GICP alone reached the truth along most axes: the test would mean little";
 }
 
 TEST_F(BundledSampleTest, DescriptorConsensusRecoversAScanTurnedBeyondEveryLocalStart) {
@@ -143,12 +154,13 @@ TEST_F(BundledSampleTest, DescriptorConsensusRecoversAScanTurnedBeyondEveryLocal
   // initial guess): the network's soft matching and every local start stay far
   // off; the hypotheses from its local descriptors do not depend on the start.
   const Registrar registrar(net_);
-  const std::initializer_list<HypothesisSource> local = {HypothesisSource::kLocalShifts, HypothesisSource::kLocalTurns,
-                                                         HypothesisSource::kFarShifts};
+  const std::initializer_list<HypothesisSource> local = {
+      HypothesisSource::kLocalShifts, HypothesisSource::kLocalTurns, HypothesisSource::kFarShifts};
   int rescued = 0;
   for (int axis = 0; axis < 3; ++axis) {
     const Eigen::Matrix4d start = TurnedTruth(axis, 150.0);
-    const RegistrationResult without = registrar.Register(scan_, *cad_, From(start, local, CoarseMethod::kR3pm));
+    const RegistrationResult without =
+        registrar.Register(scan_, *cad_, From(start, local, CoarseMethod::kR3pm));
     RegistrationOptions options = From(start, local, CoarseMethod::kR3pm);
     options.hypotheses.sources |= SourceBit(HypothesisSource::kDescriptorConsensus);
     const RegistrationResult with = registrar.Register(scan_, *cad_, options);
@@ -157,7 +169,8 @@ TEST_F(BundledSampleTest, DescriptorConsensusRecoversAScanTurnedBeyondEveryLocal
     EXPECT_EQ(with.verdict.status, VerdictStatus::kAligned) << axis;
     ++rescued;
   }
-  EXPECT_GE(rescued, 2) << "the local starts reached the truth from most turns: the test would mean little";
+  EXPECT_GE(rescued, 2)
+      << "the local starts reached the truth from most turns: the test would mean little";
 }
 
 TEST_F(BundledSampleTest, TranslationVotesReachAScanSlidBeyondTheFarShifts) {
@@ -168,21 +181,24 @@ TEST_F(BundledSampleTest, TranslationVotesReachAScanSlidBeyondTheFarShifts) {
   const Registrar registrar(net_);
   const double step_cad = FineSettings{}.max_correspondence_distance / cad_->normalization.scale;
   int missed_without_vote = 0;
-  for (const Eigen::Vector3f& direction : {Eigen::Vector3f(1, 1, 1), Eigen::Vector3f(1, -1, 1), Eigen::Vector3f(-1, 1, 1)}) {
+  for (const Eigen::Vector3f& direction :
+       {Eigen::Vector3f(1, 1, 1), Eigen::Vector3f(1, -1, 1), Eigen::Vector3f(-1, 1, 1)}) {
     Eigen::Matrix4d start = truth_;
     start.topRightCorner<3, 1>() += 7.0 * step_cad * (axes * direction.normalized()).cast<double>();
     const RegistrationResult shifts = registrar.Register(
         scan_, *cad_,
-        From(start, {HypothesisSource::kLocalShifts, HypothesisSource::kLocalTurns, HypothesisSource::kFarShifts}));
+        From(start, {HypothesisSource::kLocalShifts, HypothesisSource::kLocalTurns,
+                     HypothesisSource::kFarShifts}));
     const RegistrationResult voted = registrar.Register(
         scan_, *cad_,
-        From(start, {HypothesisSource::kLocalShifts, HypothesisSource::kLocalTurns, HypothesisSource::kFarShifts,
-                     HypothesisSource::kTranslationVotes}));
+        From(start, {HypothesisSource::kLocalShifts, HypothesisSource::kLocalTurns,
+                     HypothesisSource::kFarShifts, HypothesisSource::kTranslationVotes}));
     missed_without_vote += !Solved(shifts);
     EXPECT_TRUE(Solved(voted)) << direction.transpose();
     EXPECT_GT(voted.quality.fitness, 0.95) << direction.transpose();
   }
-  EXPECT_GE(missed_without_vote, 1) << "the shifts and turns reached the truth from every start: the test would mean little";
+  EXPECT_GE(missed_without_vote, 1)
+      << "the shifts and turns reached the truth from every start: the test would mean little";
 }
 
 TEST_F(BundledSampleTest, PlaneFacesRecoverAScanTurnedFarWithoutTheNetwork) {
@@ -191,7 +207,8 @@ TEST_F(BundledSampleTest, PlaneFacesRecoverAScanTurnedFarWithoutTheNetwork) {
   // lie in three orientations and the scan sees two of them, so a pairing of
   // its face normals with the CAD's is the truth, wherever the start was.
   const Registrar registrar(net_);
-  const std::initializer_list<HypothesisSource> local = {HypothesisSource::kLocalShifts, HypothesisSource::kLocalTurns,
+  const std::initializer_list<HypothesisSource> local = {HypothesisSource::kLocalShifts,
+                                                         HypothesisSource::kLocalTurns,
                                                          HypothesisSource::kTranslationVotes};
   int rescued = 0;
   for (int axis = 0; axis < 3; ++axis) {
@@ -204,7 +221,8 @@ TEST_F(BundledSampleTest, PlaneFacesRecoverAScanTurnedFarWithoutTheNetwork) {
     EXPECT_TRUE(Solved(faces)) << axis;
     ++rescued;
   }
-  EXPECT_GE(rescued, 2) << "the local starts reached the truth from most turns: the test would mean little";
+  EXPECT_GE(rescued, 2)
+      << "the local starts reached the truth from most turns: the test would mean little";
 }
 
 TEST_F(BundledSampleTest, AScanOfAnotherPartIsNotAligned) {
@@ -230,7 +248,8 @@ TEST_F(BundledSampleTest, TheCadModelKnowsTheBracketsThreeFaceOrientations) {
   ASSERT_GE(faces.size(), 3u);
   for (size_t i = 0; i < 3; ++i)
     for (size_t j = 0; j < i; ++j)
-      EXPECT_LT(std::abs(faces[i].direction.dot(faces[j].direction)), std::sin(3.0 * std::numbers::pi / 180.0));
+      EXPECT_LT(std::abs(faces[i].direction.dot(faces[j].direction)),
+                std::sin(3.0 * std::numbers::pi / 180.0));
   double share = 0;
   for (const FaceDirection& f : faces) share += f.share;
   EXPECT_LE(share, 1.0 + 1e-9);

@@ -39,8 +39,12 @@ TEST(CadLibraryTest, LoadsADirectoryAndReportsBadFilesByName) {
 TEST(CadLibraryTest, BundledPartsReportTheirVerifiedSymmetries) {
   // The bundled library, loaded as the service loads it (default settings).
   const CadLibrary library = CadLibrary::LoadDirectory(R3PM_DEFAULT_CAD_DIR, nullptr);
-  const auto rotations = [&](const std::string& id) { return library.Get(id).symmetry.transforms.size(); };
-  const auto turned = [&](const std::string& id) { return library.Get(id).symmetry.revolution_axis.has_value(); };
+  const auto rotations = [&](const std::string& id) {
+    return library.Get(id).symmetry.transforms.size();
+  };
+  const auto turned = [&](const std::string& id) {
+    return library.Get(id).symmetry.revolution_axis.has_value();
+  };
   EXPECT_EQ(rotations("angle_bracket"), 1u);  // no symmetry
   EXPECT_FALSE(turned("angle_bracket"));
   EXPECT_EQ(rotations("flange"), 6u);  // six bolt holes on a one-sided flange: C6
@@ -68,12 +72,14 @@ TEST(CadLibraryTest, BundledPartsReportTheirVerifiedSymmetries) {
   };
   for (const std::string& id : library.ids()) {
     const CadModel& cad = library.Get(id);
-    for (const Eigen::Matrix4d& t : cad.symmetry.transforms) EXPECT_LT(mean_displacement(cad, t), 0.01) << id;
+    for (const Eigen::Matrix4d& t : cad.symmetry.transforms)
+      EXPECT_LT(mean_displacement(cad, t), 0.01) << id;
   }
   const CadModel& bracket = library.Get("angle_bracket");
   const Eigen::Vector3d centre = bracket.evaluation_points.rowwise().mean().cast<double>();
   Eigen::Matrix4d half_turn = Eigen::Matrix4d::Identity();
-  half_turn.topLeftCorner<3, 3>() = Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  half_turn.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   half_turn.topRightCorner<3, 1>() = centre - half_turn.topLeftCorner<3, 3>() * centre;
   EXPECT_GT(mean_displacement(bracket, half_turn), 0.03);
 }
@@ -83,7 +89,8 @@ TEST(CadLibraryTest, TessellationSlackIsWhatFindsTheBundledFlangesSixFoldAxis) {
   // it is, the turns fail, with the library's slack they pass.
   const CadLibrary library = CadLibrary::LoadDirectory(R3PM_DEFAULT_CAD_DIR, nullptr);
   const CadModel& flange = library.Get("flange");
-  const Points sample = flange.normalization.Inverse().Apply(flange.fine_points);  // CAD units, as the library saw it
+  const Points sample =
+      flange.normalization.Inverse().Apply(flange.fine_points);  // CAD units, as the library saw it
   const uint64_t seed = CadLibrarySettings{}.seed;
   EXPECT_EQ(FindSelfSymmetries(sample, {.seed = seed}).transforms.size(), 1u);
   EXPECT_EQ(FindSelfSymmetries(sample, {.size_slack = 0.002, .seed = seed}).transforms.size(), 6u);
@@ -95,23 +102,29 @@ TEST(CadLibraryTest, FaceDirectionsComeFromFacetsForMeshesAndAreFittedForClouds)
   // not trusted (here they are not even unit): its directions are fitted.
   TriangleMesh cube;
   cube.vertices.resize(3, 8);
-  for (int i = 0; i < 8; ++i) cube.vertices.col(i) << (i & 1) * 20.0, ((i >> 1) & 1) * 20.0, ((i >> 2) & 1) * 20.0;
+  for (int i = 0; i < 8; ++i)
+    cube.vertices.col(i) << (i & 1) * 20.0, ((i >> 1) & 1) * 20.0, ((i >> 2) & 1) * 20.0;
   cube.faces.resize(3, 12);
   cube.faces << 0, 0, 4, 4, 0, 0, 2, 2, 0, 0, 1, 1,  //
       2, 3, 5, 7, 1, 5, 3, 7, 4, 6, 3, 7,            //
       3, 1, 7, 6, 5, 4, 7, 6, 6, 2, 7, 5;
-  const auto from_mesh = CadLibrary::BuildModel("cube", cube, nullptr, testing::SmallLibrarySettings());
+  const auto from_mesh =
+      CadLibrary::BuildModel("cube", cube, nullptr, testing::SmallLibrarySettings());
   PointCloud cloud = SampleSurfaceUniform(cube, 4096, 1);
   cloud.normals *= 2.0f;
-  const auto from_cloud = CadLibrary::BuildModel("cube", cloud, 0, nullptr, testing::SmallLibrarySettings());
+  const auto from_cloud =
+      CadLibrary::BuildModel("cube", cloud, 0, nullptr, testing::SmallLibrarySettings());
   for (const auto* model : {from_mesh.get(), from_cloud.get()}) {
     ASSERT_EQ(model->face_directions.size(), 3u);
     for (const FaceDirection& f : model->face_directions) {
-      EXPECT_GT(f.direction.cwiseAbs().maxCoeff(), std::cos(2.0 * std::numbers::pi / 180.0));  // an axis
+      EXPECT_GT(f.direction.cwiseAbs().maxCoeff(),
+                std::cos(2.0 * std::numbers::pi / 180.0));  // an axis
       // Exact facet normals put every point on its face; a fitted normal near
       // an edge straddles two faces and counts for neither.
-      if (model == from_mesh.get()) EXPECT_NEAR(f.share, 1.0 / 3.0, 0.05);
-      else EXPECT_GT(f.share, 0.1);
+      if (model == from_mesh.get())
+        EXPECT_NEAR(f.share, 1.0 / 3.0, 0.05);
+      else
+        EXPECT_GT(f.share, 0.1);
     }
   }
 }
@@ -119,7 +132,8 @@ TEST(CadLibraryTest, FaceDirectionsComeFromFacetsForMeshesAndAreFittedForClouds)
 TEST(CadLibraryTest, UnknownIdNamesIt) {
   testing::TempDir dir;
   WritePly(dir / "flange.ply", testing::FlangeMesh());
-  const CadLibrary library = CadLibrary::LoadDirectory(dir.path(), nullptr, testing::SmallLibrarySettings());
+  const CadLibrary library =
+      CadLibrary::LoadDirectory(dir.path(), nullptr, testing::SmallLibrarySettings());
   EXPECT_EQ(library.Find("gear"), nullptr);
   try {
     library.Get("gear");
@@ -138,9 +152,11 @@ TEST(CadLibraryTest, DuplicateIdsAreReported) {
   PointCloud cloud = SampleSurfaceUniform(testing::FlangeMesh(), 500, 1);
   WritePly(dir / "flange.pcd.ply", cloud);
   std::filesystem::copy_file(dir / "flange.ply", dir / "flange.PLY");
-  const CadLibrary library = CadLibrary::LoadDirectory(dir.path(), nullptr, testing::SmallLibrarySettings());
+  const CadLibrary library =
+      CadLibrary::LoadDirectory(dir.path(), nullptr, testing::SmallLibrarySettings());
   bool duplicate_reported = false;
-  for (const auto& p : library.problems()) duplicate_reported |= p.reason.find("duplicate CAD id 'flange'") != std::string::npos;
+  for (const auto& p : library.problems())
+    duplicate_reported |= p.reason.find("duplicate CAD id 'flange'") != std::string::npos;
   EXPECT_TRUE(duplicate_reported);
 }
 

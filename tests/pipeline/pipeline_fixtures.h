@@ -33,13 +33,15 @@ inline CadLibrarySettings SmallLibrarySettings() {
 inline Eigen::Matrix4d Motion(double angle_deg, const Eigen::Vector3d& translation) {
   Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
   t.topLeftCorner<3, 3>() =
-      Eigen::AngleAxisd(angle_deg * M_PI / 180.0, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+      Eigen::AngleAxisd(angle_deg * M_PI / 180.0, Eigen::Vector3d(1, 2, 3).normalized())
+          .toRotationMatrix();
   t.topRightCorner<3, 1>() = translation;
   return t;
 }
 
 inline Points Apply(const Eigen::Matrix4d& t, const Points& p) {
-  return (t.topLeftCorner<3, 3>().cast<float>() * p).colwise() + t.topRightCorner<3, 1>().cast<float>();
+  return (t.topLeftCorner<3, 3>().cast<float>() * p).colwise() +
+         t.topRightCorner<3, 1>().cast<float>();
 }
 
 inline Eigen::Matrix4d Inverse(const Eigen::Matrix4d& t) {

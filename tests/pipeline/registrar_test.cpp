@@ -10,9 +10,9 @@
 namespace r3pm {
 namespace {
 
-using ::testing::HasSubstr;
 using testing::Apply;
 using testing::FlangeMesh;
+using ::testing::HasSubstr;
 using testing::Inverse;
 using testing::Motion;
 
@@ -25,7 +25,8 @@ class RegistrarTest : public ::testing::Test {
   static std::shared_ptr<const CadModel> cad_;
 
   // A scan of the part: an independent surface sample moved by `cad_to_scan`.
-  static PointCloud ScanOf(const Eigen::Matrix4d& cad_to_scan, Eigen::Index n = 3000, uint64_t seed = 99) {
+  static PointCloud ScanOf(const Eigen::Matrix4d& cad_to_scan, Eigen::Index n = 3000,
+                           uint64_t seed = 99) {
     PointCloud scan;
     scan.points = Apply(cad_to_scan, SampleSurfaceUniform(FlangeMesh(), n, seed).points);
     return scan;
@@ -42,8 +43,10 @@ TEST_F(RegistrarTest, GicpAloneRecoversFifteenDegreePerturbation) {
   options.coarse = CoarseMethod::kNone;
   const RegistrationResult r = registrar.Register(ScanOf(cad_to_scan), *cad_, options);
   const Eigen::Matrix4d expected = Inverse(cad_to_scan);
-  EXPECT_LT(RotationErrorDeg(expected.topLeftCorner<3, 3>(), r.transform.topLeftCorner<3, 3>()), 1.0);
-  EXPECT_LT(TranslationError(expected.topRightCorner<3, 1>(), r.transform.topRightCorner<3, 1>()), 0.01 * radius);
+  EXPECT_LT(RotationErrorDeg(expected.topLeftCorner<3, 3>(), r.transform.topLeftCorner<3, 3>()),
+            1.0);
+  EXPECT_LT(TranslationError(expected.topRightCorner<3, 1>(), r.transform.topRightCorner<3, 1>()),
+            0.01 * radius);
   EXPECT_GT(r.quality.fitness, 0.95);
   ASSERT_TRUE(r.quality.inlier_rmse.has_value());
   EXPECT_LT(*r.quality.inlier_rmse, r.quality.tau);
@@ -55,7 +58,8 @@ TEST_F(RegistrarTest, FullPathWithNetworkReturnsRigidTransform) {
   const Registrar registrar(testing::SeededNet());
   RegistrationOptions options;
   options.points = 256;
-  const RegistrationResult r = registrar.Register(ScanOf(Motion(20, Eigen::Vector3d(5, 0, 2))), *cad_, options);
+  const RegistrationResult r =
+      registrar.Register(ScanOf(Motion(20, Eigen::Vector3d(5, 0, 2))), *cad_, options);
   const Eigen::Matrix3d rot = r.transform.topLeftCorner<3, 3>();
   EXPECT_NEAR(rot.determinant(), 1.0, 1e-9);
   EXPECT_LT((rot * rot.transpose() - Eigen::Matrix3d::Identity()).norm(), 1e-9);
@@ -115,7 +119,8 @@ TEST_F(RegistrarTest, CoarseWithoutNetworkIsAnError) {
 TEST_F(RegistrarTest, BadOptionsAreRejectedByName) {
   RegistrationOptions o;
   o.iterations = 0;
-  EXPECT_THAT([&] { ValidateOptions(o); }, ::testing::ThrowsMessage<Error>(HasSubstr("iterations")));
+  EXPECT_THAT([&] { ValidateOptions(o); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("iterations")));
   o = {};
   o.points = 3;
   EXPECT_THAT([&] { ValidateOptions(o); }, ::testing::ThrowsMessage<Error>(HasSubstr("points")));
@@ -126,7 +131,8 @@ TEST_F(RegistrarTest, BadOptionsAreRejectedByName) {
   Eigen::Matrix4d bad = Eigen::Matrix4d::Identity();
   bad(0, 0) = 2;
   o.initial_guess = bad;
-  EXPECT_THAT([&] { ValidateOptions(o); }, ::testing::ThrowsMessage<Error>(HasSubstr("initial_guess")));
+  EXPECT_THAT([&] { ValidateOptions(o); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("initial_guess")));
 }
 
 TEST_F(RegistrarTest, ScanInMetresComesBackInMetres) {
@@ -143,8 +149,10 @@ TEST_F(RegistrarTest, ScanInMetresComesBackInMetres) {
   const auto r = registrar.Register(scan, *cad_, options);
   Eigen::Matrix4d expected = Inverse(cad_to_scan_mm);
   expected.topRightCorner<3, 1>() *= 1e-3;
-  EXPECT_LT(RotationErrorDeg(expected.topLeftCorner<3, 3>(), r.transform.topLeftCorner<3, 3>()), 1.0);
-  EXPECT_LT(TranslationError(expected.topRightCorner<3, 1>(), r.transform.topRightCorner<3, 1>()), 0.01 * radius_mm * 1e-3);
+  EXPECT_LT(RotationErrorDeg(expected.topLeftCorner<3, 3>(), r.transform.topLeftCorner<3, 3>()),
+            1.0);
+  EXPECT_LT(TranslationError(expected.topRightCorner<3, 1>(), r.transform.topRightCorner<3, 1>()),
+            0.01 * radius_mm * 1e-3);
   EXPECT_NEAR(r.quality.tau, 0.01 * cad_->bounding_box_diagonal * 1e-3, 1e-9);
   EXPECT_GT(r.quality.fitness, 0.9);
 }
@@ -158,7 +166,8 @@ TEST_F(RegistrarTest, InitialGuessIsUsed) {
   options.initial_guess = Inverse(Motion(55, Eigen::Vector3d(3, 1, 2)));
   const auto r = registrar.Register(ScanOf(cad_to_scan), *cad_, options);
   const Eigen::Matrix4d expected = Inverse(cad_to_scan);
-  EXPECT_LT(RotationErrorDeg(expected.topLeftCorner<3, 3>(), r.transform.topLeftCorner<3, 3>()), 1.0);
+  EXPECT_LT(RotationErrorDeg(expected.topLeftCorner<3, 3>(), r.transform.topLeftCorner<3, 3>()),
+            1.0);
 }
 
 TEST_F(RegistrarTest, NoInliersGivesUndefinedRmse) {
@@ -183,7 +192,9 @@ TEST_F(RegistrarTest, StageHookCanAbandonTheRequest) {
     seen.push_back(s);
     if (s == Stage::kFine) throw Error(ErrorCode::kDeadlineExceeded, "deadline passed before fine");
   };
-  EXPECT_THROW(registrar.Register(ScanOf(Eigen::Matrix4d::Identity(), 100), *cad_, options, nullptr, hook), Error);
+  EXPECT_THROW(
+      registrar.Register(ScanOf(Eigen::Matrix4d::Identity(), 100), *cad_, options, nullptr, hook),
+      Error);
   // The hypotheses stage calls the hook before each of its probes: once at least.
   ASSERT_GE(seen.size(), 4u);
   EXPECT_EQ(seen[0], Stage::kPreprocess);
@@ -212,7 +223,9 @@ TEST_F(RegistrarTest, AFailureInsideAStageIsReportedAsTheServicesOwnNotAsBadInpu
   };
   const Error inside = error_when_throwing_at(Stage::kEvaluate);
   EXPECT_EQ(inside.code(), ErrorCode::kInternal);
-  EXPECT_THAT(inside.what(), ::testing::HasSubstr("the evaluate stage failed on a scan that passed every input check"));
+  EXPECT_THAT(
+      inside.what(),
+      ::testing::HasSubstr("the evaluate stage failed on a scan that passed every input check"));
   // Before the door the caller's input is named as it is.
   const Error before = error_when_throwing_at(Stage::kPreprocess);
   EXPECT_EQ(before.code(), ErrorCode::kInvalidArgument);

@@ -71,8 +71,10 @@ TEST(ScanGeometry, AFarInitialGuessIsRefusedOnlyWithoutCentring) {
 }
 
 TEST(ScanGeometry, CoincidentTinyAndLinearScansAreRefused) {
-  EXPECT_THAT(Refusal(Points::Constant(3, 50, 4.0f), ToNormalized(50.0), true), HasSubstr("coincide"));
-  EXPECT_THAT(Refusal(Patch(60.0f, {0, 0, 0}) * 1e-30f, ToNormalized(50.0), true), HasSubstr("coincide"));
+  EXPECT_THAT(Refusal(Points::Constant(3, 50, 4.0f), ToNormalized(50.0), true),
+              HasSubstr("coincide"));
+  EXPECT_THAT(Refusal(Patch(60.0f, {0, 0, 0}) * 1e-30f, ToNormalized(50.0), true),
+              HasSubstr("coincide"));
   Points line(3, 100);
   for (int i = 0; i < 100; ++i) line.col(i) = Eigen::Vector3f(1, 2, 3) * static_cast<float>(i);
   EXPECT_THAT(Refusal(line, ToNormalized(50.0), true), HasSubstr("on a line"));

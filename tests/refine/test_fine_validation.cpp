@@ -65,29 +65,30 @@ TEST_F(FineValidation, PreparedSourceRejectsBadPointsAndAMismatchedMethod) {
   const Eigen::Matrix4f identity = Eigen::Matrix4f::Identity();
   FineSettings icp;
   icp.method = FineMethod::kIcp;
-  ExpectError([&] { FineSource::Build(cloud_.leftCols(19), FineSettings{}); }, ErrorCode::kInvalidArgument,
-              "at least 20 points, got 19");
+  ExpectError([&] { FineSource::Build(cloud_.leftCols(19), FineSettings{}); },
+              ErrorCode::kInvalidArgument, "at least 20 points, got 19");
   Points bad = cloud_;
   bad(2, 7) = kNaN;
   ExpectError([&] { FineSource::Build(bad, icp); }, ErrorCode::kInvalidArgument,
               "point 7 has a NaN or infinite coordinate");
   // Built for ICP it has no covariances; GICP, or GICP with other neighbours, is refused.
   const auto for_icp = FineSource::Build(cloud_, icp);
-  ExpectError([&] { RefineAlignment(*for_icp, *target_, identity, FineSettings{}); }, ErrorCode::kInvalidArgument,
+  ExpectError([&] { RefineAlignment(*for_icp, *target_, identity, FineSettings{}); },
+              ErrorCode::kInvalidArgument,
               "built for icp with 20 covariance neighbours, not for gicp");
   const auto for_gicp = FineSource::Build(cloud_, FineSettings{});
   FineSettings other = FineSettings{};
   other.covariance_neighbors = 10;
-  ExpectError([&] { RefineAlignment(*for_gicp, *target_, identity, other); }, ErrorCode::kInvalidArgument,
-              "not for gicp with 10");
+  ExpectError([&] { RefineAlignment(*for_gicp, *target_, identity, other); },
+              ErrorCode::kInvalidArgument, "not for gicp with 10");
   EXPECT_NO_THROW(RefineAlignment(*for_gicp, *target_, identity, icp));
   Points huge = cloud_;
   huge(0, 3) = 3e38f;
   const auto prepared = FineSource::Build(huge, FineSettings{});
   Eigen::Matrix4f shift = identity;
   shift(0, 3) = 1e38f;
-  ExpectError([&] { RefineAlignment(*prepared, *target_, shift, FineSettings{}); }, ErrorCode::kInvalidArgument,
-              "point 3 overflows float");
+  ExpectError([&] { RefineAlignment(*prepared, *target_, shift, FineSettings{}); },
+              ErrorCode::kInvalidArgument, "point 3 overflows float");
 }
 
 TEST_F(FineValidation, RejectsNonRigidOrNonFiniteInitialGuesses) {

@@ -165,7 +165,8 @@ TEST(BearerTokenLimit, WrongTokensAreCountedByMethodAndAnAddressThatGuessesIsShu
   EXPECT_EQ(scrape.Value("r3pm_auth_failures_total", {{"method", "ListCadModels"}}),
             server::kMaxAuthFailures + 1);
   EXPECT_EQ(scrape.Value("r3pm_auth_failures_total", {{"method", "Register"}}), 1);
-  EXPECT_EQ(scrape.Value("r3pm_requests_total", {{"method", "ListCadModels"}, {"code", "UNAUTHENTICATED"}}),
+  EXPECT_EQ(scrape.Value("r3pm_requests_total",
+                         {{"method", "ListCadModels"}, {"code", "UNAUTHENTICATED"}}),
             server::kMaxAuthFailures + 1);
 }
 

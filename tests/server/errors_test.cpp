@@ -143,26 +143,37 @@ TEST_F(RequestErrors, OutOfRangeOptionsAreInvalidArgumentNamingTheOption) {
 
 TEST_F(RequestErrors, BadHypothesisOptionsAreInvalidArgumentNamingTheField) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  const auto expect = [&](const std::function<void(v1::RegistrationOptions&)>& set, const char* field) {
+  const auto expect = [&](const std::function<void(v1::RegistrationOptions&)>& set,
+                          const char* field) {
     v1::ScanHeader header = Header(World().cad_id);
     set(*header.mutable_options());
     ExpectStatus(Register(header, World().scan.points), grpc::StatusCode::INVALID_ARGUMENT, field);
   };
-  expect([](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_budget_ms(-5); }, "budget_ms");
-  expect([](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_budget_ms(1e9); }, "budget_ms");
-  expect([&](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_budget_ms(nan); }, "budget_ms");
-  expect([](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_accept_score(1.5); }, "accept_score");
-  expect([&](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_ambiguity_margin(nan); }, "ambiguity_margin");
-  expect([](v1::RegistrationOptions& o) { o.mutable_hypotheses()->add_sources(static_cast<v1::HypothesisSource>(42)); },
-         "options.hypotheses.sources[0]");
-  expect([&](v1::RegistrationOptions& o) { o.mutable_sensor_position()->set_y(nan); }, "sensor_position");
+  expect([](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_budget_ms(-5); },
+         "budget_ms");
+  expect([](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_budget_ms(1e9); },
+         "budget_ms");
+  expect([&](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_budget_ms(nan); },
+         "budget_ms");
+  expect([](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_accept_score(1.5); },
+         "accept_score");
+  expect([&](v1::RegistrationOptions& o) { o.mutable_hypotheses()->set_ambiguity_margin(nan); },
+         "ambiguity_margin");
+  expect(
+      [](v1::RegistrationOptions& o) {
+        o.mutable_hypotheses()->add_sources(static_cast<v1::HypothesisSource>(42));
+      },
+      "options.hypotheses.sources[0]");
+  expect([&](v1::RegistrationOptions& o) { o.mutable_sensor_position()->set_y(nan); },
+         "sensor_position");
   // In range, they are used: the estimate alone probes one start.
   v1::ScanHeader header = Header(World().cad_id);
   header.mutable_options()->mutable_hypotheses()->add_sources(v1::HYPOTHESIS_SOURCE_NETWORK);
   v1::RegistrationResult result;
   auto stub = NewStub(SharedAddress());
   grpc::ClientContext context;
-  ASSERT_TRUE(client::RegisterScan(*stub, context, header, World().scan.points, &result, 1000).ok());
+  ASSERT_TRUE(
+      client::RegisterScan(*stub, context, header, World().scan.points, &result, 1000).ok());
   EXPECT_EQ(result.hypotheses().tried(), 1u);
   EXPECT_EQ(result.hypotheses().winner(), v1::HYPOTHESIS_SOURCE_NETWORK);
   EXPECT_NE(result.verdict().status(), v1::VERDICT_STATUS_UNSPECIFIED);
@@ -227,7 +238,8 @@ TEST_F(RequestErrors, InitialGuessFarOffIsInvalidArgument) {
   Eigen::Matrix4d guess = Eigen::Matrix4d::Identity();
   guess(0, 3) = 1e300;
   for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) header.mutable_options()->mutable_initial_guess()->add_matrix(guess(r, c));
+    for (int c = 0; c < 4; ++c)
+      header.mutable_options()->mutable_initial_guess()->add_matrix(guess(r, c));
   ExpectStatus(Register(header, World().scan.points), grpc::StatusCode::INVALID_ARGUMENT,
                "initial guess");
 }
@@ -298,8 +310,9 @@ TEST_F(RequestErrors, OverTheInflightLimitIsResourceExhaustedWithARetryPushback)
   auto stub = NewStub(SharedAddress());
   grpc::ClientContext context;
   v1::RegistrationResult result;
-  ExpectStatus(client::RegisterScan(*stub, context, Header(World().cad_id), World().scan.points, &result),
-               grpc::StatusCode::RESOURCE_EXHAUSTED, "in flight");
+  ExpectStatus(
+      client::RegisterScan(*stub, context, Header(World().cad_id), World().scan.points, &result),
+      grpc::StatusCode::RESOURCE_EXHAUSTED, "in flight");
   const auto pushback = client::RetryPushback(context);
   ASSERT_TRUE(pushback.has_value()) << "no grpc-retry-pushback-ms trailer";
   EXPECT_GE(pushback->count(), 10);

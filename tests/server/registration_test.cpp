@@ -70,13 +70,15 @@ v1::RegistrationResult FromClientJson(const std::string& text) {
   result.set_model_version(json.at("model_version").get<std::string>());
   const auto& verdict = json.at("verdict");
   v1::VerdictStatus status;
-  if (!v1::VerdictStatus_Parse(verdict.at("status").get<std::string>(), &status)) status = v1::VERDICT_STATUS_UNSPECIFIED;
+  if (!v1::VerdictStatus_Parse(verdict.at("status").get<std::string>(), &status))
+    status = v1::VERDICT_STATUS_UNSPECIFIED;
   result.mutable_verdict()->set_status(status);
   result.mutable_verdict()->set_score(verdict.at("score").get<double>());
   result.mutable_verdict()->set_margin(verdict.at("margin").get<double>());
   const auto& record = json.at("hypotheses");
   v1::HypothesisSource winner;
-  if (!v1::HypothesisSource_Parse(record.at("winner").get<std::string>(), &winner)) winner = v1::HYPOTHESIS_SOURCE_UNSPECIFIED;
+  if (!v1::HypothesisSource_Parse(record.at("winner").get<std::string>(), &winner))
+    winner = v1::HYPOTHESIS_SOURCE_UNSPECIFIED;
   result.mutable_hypotheses()->set_winner(winner);
   result.mutable_hypotheses()->set_tried(record.at("tried").get<uint32_t>());
   return result;
@@ -285,7 +287,8 @@ TEST(Registration, ServerInfoDescribesModelLibraryAndLimits) {
   EXPECT_FALSE(info.build().version().empty());
   EXPECT_FALSE(info.build().grpc_version().empty());
   EXPECT_EQ(info.cad_library().model_count(), World().library.size());
-  const std::vector<std::string> ids(info.cad_library().cad_ids().begin(), info.cad_library().cad_ids().end());
+  const std::vector<std::string> ids(info.cad_library().cad_ids().begin(),
+                                     info.cad_library().cad_ids().end());
   EXPECT_EQ(ids, World().library.ids());
   EXPECT_EQ(info.limits().max_inflight(), static_cast<uint32_t>(kTestMaxInflight));
   EXPECT_EQ(info.limits().max_scan_points(), kTestMaxScanPoints);
@@ -299,13 +302,16 @@ TEST(Registration, CppClientListsInfoAndHealth) {
   // Each line ends with the part's verified symmetry, as the library found it.
   for (const std::string& id : World().library.ids()) {
     const SelfSymmetry& symmetry = World().library.Get(id).symmetry;
-    const std::string words = symmetry.revolution_axis          ? "turned about ("
-                              : symmetry.transforms.size() == 1 ? "no symmetry"
-                              : symmetry.transforms.empty()     ? "symmetry not determined"
-                                  : "symmetry " + std::to_string(symmetry.transforms.size()) + " rotations";
+    const std::string words =
+        symmetry.revolution_axis          ? "turned about ("
+        : symmetry.transforms.size() == 1 ? "no symmetry"
+        : symmetry.transforms.empty()
+            ? "symmetry not determined"
+            : "symmetry " + std::to_string(symmetry.transforms.size()) + " rotations";
     const size_t line = list.out.find(id + "  ");
     ASSERT_NE(line, std::string::npos) << id;
-    EXPECT_NE(list.out.substr(line, list.out.find('\n', line) - line).find(words), std::string::npos)
+    EXPECT_NE(list.out.substr(line, list.out.find('\n', line) - line).find(words),
+              std::string::npos)
         << id << ": " << words;
   }
   const ProcessResult info =

@@ -78,7 +78,8 @@ TestWorld& World() {
     const Eigen::Matrix4d scan_to_cad = ReadTransform(samples / "angle_bracket_scan.pose.txt");
     w->scan_pose = Eigen::Matrix4d::Identity();
     w->scan_pose.topLeftCorner<3, 3>() = scan_to_cad.topLeftCorner<3, 3>().transpose();
-    w->scan_pose.topRightCorner<3, 1>() = -w->scan_pose.topLeftCorner<3, 3>() * scan_to_cad.topRightCorner<3, 1>();
+    w->scan_pose.topRightCorner<3, 1>() =
+        -w->scan_pose.topLeftCorner<3, 3>() * scan_to_cad.topRightCorner<3, 1>();
     w->scan_path = samples / "angle_bracket_scan.ply";
     w->scan = ReadPointCloud(w->scan_path);  // exactly what a client will send
 

@@ -99,7 +99,8 @@ TEST(UploadLimits, OneClientAddressMayHoldOnlySoManyCallsOpen) {
   grpc::ClientContext context;
   v1::RegistrationResult result;
   EXPECT_TRUE(
-      client::RegisterScan(*stub, context, Header(World().cad_id), World().scan.points, &result).ok());
+      client::RegisterScan(*stub, context, Header(World().cad_id), World().scan.points, &result)
+          .ok());
 }
 
 TEST(UploadLimits, AScanTricklingInEndsAtTheUploadTimeLimit) {
@@ -143,7 +144,8 @@ TEST(UploadLimits, AStreamMayBeQuietBetweenScansButNotInTheMiddleOfOne) {
   // Half a scan, then silence: the stream ends.
   v1::ScanChunk half;
   *half.mutable_header() = Header(World().cad_id, "half");
-  half.set_points_xyz(reinterpret_cast<const char*>(World().scan.points.data()), 300 * 3 * sizeof(float));
+  half.set_points_xyz(reinterpret_cast<const char*>(World().scan.points.data()),
+                      300 * 3 * sizeof(float));
   ASSERT_TRUE(stream->Write(half));
   EXPECT_FALSE(stream->Read(&result));
   const grpc::Status status = stream->Finish();

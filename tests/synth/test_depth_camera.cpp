@@ -2,8 +2,6 @@
 // clean frames on the surface, noise that grows with depth as set, depth edges that
 // lose or mix pixels, the table and a neighbour as clutter, bad settings refused.
 
-#include "r3pm/synth/depth_camera.h"
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -12,6 +10,7 @@
 #include <string>
 
 #include "r3pm/common/error.h"
+#include "r3pm/synth/depth_camera.h"
 #include "synth/box_mesh.h"
 
 namespace r3pm {
@@ -133,7 +132,8 @@ TEST(DepthCamera, ANeighbourStandsBesideThePart) {
   s.table = true;
   s.roi_margin_px = -1;  // the whole image
   s.distance_min_m = s.distance_max_m = 0.5;
-  const TriangleMesh neighbour = testing::BoxMesh(Eigen::Vector3f::Zero(), Eigen::Vector3f(40, 40, 40));
+  const TriangleMesh neighbour =
+      testing::BoxMesh(Eigen::Vector3f::Zero(), Eigen::Vector3f(40, 40, 40));
   const DepthFrame alone = SimulateDepthFrame(Block(), s, 11);
   const DepthFrame beside = SimulateDepthFrame(Block(), s, 11, &neighbour);
   // The neighbour hides some table: a different frame of the same part pose.
@@ -142,7 +142,8 @@ TEST(DepthCamera, ANeighbourStandsBesideThePart) {
 }
 
 TEST(DepthCamera, ABadSettingOrAnInvisiblePartIsRefused) {
-  const auto refused = [](const std::function<void(DepthCameraSettings&)>& change, const std::string& names) {
+  const auto refused = [](const std::function<void(DepthCameraSettings&)>& change,
+                          const std::string& names) {
     DepthCameraSettings s;
     change(s);
     try {
@@ -164,7 +165,8 @@ TEST(DepthCamera, ABadSettingOrAnInvisiblePartIsRefused) {
   // A 1 um speck 10 m away covers no pixel.
   DepthCameraSettings far;
   far.distance_min_m = far.distance_max_m = 10.0;
-  const TriangleMesh speck = testing::BoxMesh(Eigen::Vector3f::Zero(), Eigen::Vector3f::Constant(0.001f));
+  const TriangleMesh speck =
+      testing::BoxMesh(Eigen::Vector3f::Zero(), Eigen::Vector3f::Constant(0.001f));
   try {
     SimulateDepthFrame(speck, far, 1);
     ADD_FAILURE() << "a part that covers no pixel was accepted";

@@ -24,7 +24,8 @@ const PoolShape& Part() {
 }
 
 Points Apply(const Eigen::Matrix4d& t, const Points& p) {
-  return (t.topLeftCorner<3, 3>().cast<float>() * p).colwise() + t.topRightCorner<3, 1>().cast<float>();
+  return (t.topLeftCorner<3, 3>().cast<float>() * p).colwise() +
+         t.topRightCorner<3, 1>().cast<float>();
 }
 
 class PairProtocolTest : public ::testing::TestWithParam<PairProtocol> {};
@@ -56,8 +57,8 @@ TEST_P(PairProtocolTest, GroundTruthPutsTheSourceOnTheTarget) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Protocols, PairProtocolTest,
-                         ::testing::Values(PairProtocol::kP1, PairProtocol::kP1Partial, PairProtocol::kP2,
-                                           PairProtocol::kP4),
+                         ::testing::Values(PairProtocol::kP1, PairProtocol::kP1Partial,
+                                           PairProtocol::kP2, PairProtocol::kP4),
                          [](const auto& param_info) {
                            std::string n = ToString(param_info.param);
                            for (auto& ch : n)
@@ -107,7 +108,8 @@ TEST(PairGeneratorTest, BadSettingsAreRejected) {
   s = {};
   s.protocol = PairProtocol::kP2;
   PairShape no_mesh{nullptr, &Part().surface};
-  EXPECT_THAT([&] { MakePair(no_mesh, s, 0); }, ::testing::ThrowsMessage<Error>(::testing::HasSubstr("mesh")));
+  EXPECT_THAT([&] { MakePair(no_mesh, s, 0); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("mesh")));
   EXPECT_THROW(PairProtocolFromString("p9"), Error);
 }
 

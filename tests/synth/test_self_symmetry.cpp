@@ -29,12 +29,14 @@ using Eigen::Vector3d;
 constexpr Eigen::Index kSamplePoints = 4096;
 
 double AngleDeg(const Eigen::Matrix4d& t) {
-  return Eigen::AngleAxisd(Eigen::Matrix3d(t.topLeftCorner<3, 3>())).angle() * 180.0 / std::numbers::pi;
+  return Eigen::AngleAxisd(Eigen::Matrix3d(t.topLeftCorner<3, 3>())).angle() * 180.0 /
+         std::numbers::pi;
 }
 
 double MeanDistance(const Points& query, const KdTree& tree) {
   double sum = 0;
-  for (Eigen::Index i = 0; i < query.cols(); ++i) sum += std::sqrt(tree.Nearest(query.col(i)).squared_distance);
+  for (Eigen::Index i = 0; i < query.cols(); ++i)
+    sum += std::sqrt(tree.Nearest(query.col(i)).squared_distance);
   return sum / static_cast<double>(query.cols());
 }
 
@@ -58,14 +60,18 @@ void ExpectMapsOntoItself(const Part& part, const SelfSymmetry& symmetry) {
   const KdTree tree(part.sample);
   const double identity = MeanDistance(part.other, tree);
   for (const Eigen::Matrix4d& t : symmetry.transforms)
-    EXPECT_LT(MeanDistance(TransformPoints(t, part.other), tree), 1.3 * identity) << "map of " << AngleDeg(t) << " deg";
+    EXPECT_LT(MeanDistance(TransformPoints(t, part.other), tree), 1.3 * identity)
+        << "map of " << AngleDeg(t) << " deg";
   if (symmetry.revolution_axis) {
     const Vector3d c = part.sample.rowwise().mean().cast<double>();
     for (double deg : {17.0, 88.0, 203.0}) {
       Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
-      turn.topLeftCorner<3, 3>() = Eigen::AngleAxisd(deg * std::numbers::pi / 180.0, *symmetry.revolution_axis).toRotationMatrix();
+      turn.topLeftCorner<3, 3>() =
+          Eigen::AngleAxisd(deg * std::numbers::pi / 180.0, *symmetry.revolution_axis)
+              .toRotationMatrix();
       turn.topRightCorner<3, 1>() = c - turn.topLeftCorner<3, 3>() * c;
-      EXPECT_LT(MeanDistance(TransformPoints(turn, part.other), tree), 1.3 * identity) << "turn of " << deg;
+      EXPECT_LT(MeanDistance(TransformPoints(turn, part.other), tree), 1.3 * identity)
+          << "turn of " << deg;
     }
   }
 }
@@ -104,7 +110,8 @@ TEST(SelfSymmetry, EvenlySpacedSamplesAreJudgedAsRandomOnesAre) {
   EXPECT_EQ(s.transforms.size(), 12u);
   ExpectMapsOntoItself(flange, s);
   const Part bar = MakePart(Cylinder(Axis::kX, Vector2d(1.0, -2.0), 3.0, 0.0, 20.0));
-  EXPECT_TRUE(FindSelfSymmetries(SampleSurfaceEven(bar.mesh, kSamplePoints, 3).points).revolution_axis);
+  EXPECT_TRUE(
+      FindSelfSymmetries(SampleSurfaceEven(bar.mesh, kSamplePoints, 3).points).revolution_axis);
 }
 
 TEST(SelfSymmetry, RoundBarIsATurnedPartAboutItsAxis) {
@@ -124,14 +131,16 @@ TEST(SelfSymmetry, KeyseatBreaksTheTurnsOfAShaft) {
   const SelfSymmetry s = FindSelfSymmetries(keyed.sample);
   EXPECT_FALSE(s.revolution_axis);
   for (const Eigen::Matrix4d& t : s.transforms)
-    EXPECT_TRUE(t.isIdentity() || AngleDeg(t) > 170.0) << "only the end-for-end flip may remain, got " << AngleDeg(t);
+    EXPECT_TRUE(t.isIdentity() || AngleDeg(t) > 170.0)
+        << "only the end-for-end flip may remain, got " << AngleDeg(t);
   ExpectMapsOntoItself(keyed, s);
 }
 
 TEST(SelfSymmetry, BracketWithAnOffCentreHoleHasNone) {
   const Solid l_shape = Union(Box(AlignedBox3d(Vector3d(0, 0, 0), Vector3d(12, 8, 2))),
                               Box(AlignedBox3d(Vector3d(0, 0, 0), Vector3d(2, 8, 9))));
-  const Part bracket = MakePart(Subtract(l_shape, Cylinder(Axis::kZ, Vector2d(8.0, 3.0), 1.5, -1.0, 3.0)));
+  const Part bracket =
+      MakePart(Subtract(l_shape, Cylinder(Axis::kZ, Vector2d(8.0, 3.0), 1.5, -1.0, 3.0)));
   const SelfSymmetry s = FindSelfSymmetries(bracket.sample);
   EXPECT_FALSE(s.symmetric());
   ASSERT_EQ(s.transforms.size(), 1u);
@@ -141,7 +150,8 @@ TEST(SelfSymmetry, BracketWithAnOffCentreHoleHasNone) {
 TEST(SelfSymmetry, FollowsThePartWhereverItsFileHasIt) {
   const Part box = MakePart(Box(AlignedBox3d(Vector3d(0, 0, 0), Vector3d(10, 6, 3))));
   const Eigen::Matrix4d pose =
-      (Eigen::Translation3d(5, -7, 2) * Eigen::AngleAxisd(0.7, Vector3d(1, 2, 3).normalized())).matrix();
+      (Eigen::Translation3d(5, -7, 2) * Eigen::AngleAxisd(0.7, Vector3d(1, 2, 3).normalized()))
+          .matrix();
   Part moved;
   moved.sample = TransformPoints(pose, box.sample);
   moved.other = TransformPoints(pose, box.other);
@@ -156,14 +166,16 @@ TEST(SelfSymmetry, RefusesBadSamplesAndOptions) {
   with_nan(1, 77) = std::numeric_limits<float>::quiet_NaN();
   EXPECT_THROW(FindSelfSymmetries(with_nan), Error);
   Points line(3, 200);
-  for (Eigen::Index i = 0; i < line.cols(); ++i) line.col(i) = Eigen::Vector3f(1, 2, 3) * static_cast<float>(i);
+  for (Eigen::Index i = 0; i < line.cols(); ++i)
+    line.col(i) = Eigen::Vector3f(1, 2, 3) * static_cast<float>(i);
   EXPECT_THROW(FindSelfSymmetries(line), Error);
   EXPECT_THROW(FindSelfSymmetries(Points(3, 500).setZero()), Error);
   const Points cloud = Points::Random(3, 500);
   EXPECT_THROW(FindSelfSymmetries(cloud, {.tolerance = 0.5}), Error);
   EXPECT_THROW(FindSelfSymmetries(cloud, {.max_off_surface = -0.1}), Error);
   EXPECT_THROW(FindSelfSymmetries(cloud, {.equal_moments = 0.0}), Error);
-  EXPECT_THROW(FindSelfSymmetries(cloud, {.tolerance = std::numeric_limits<double>::quiet_NaN()}), Error);
+  EXPECT_THROW(FindSelfSymmetries(cloud, {.tolerance = std::numeric_limits<double>::quiet_NaN()}),
+               Error);
 }
 
 }  // namespace

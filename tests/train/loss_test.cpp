@@ -2,9 +2,10 @@
 // out the true counterpart, ignore points that have none, and training on the
 // term makes a network's local-context descriptors more distinctive.
 
+#include "loss.h"
+
 #include <gtest/gtest.h>
 
-#include "loss.h"
 #include "r3pm/net/weights.h"
 #include "tiny_pool.h"
 #include "trainer.h"
@@ -32,8 +33,10 @@ Matched MakeMatched() {
 TEST(DescriptorLoss, IsLowForMatchingDescriptorsAndHighForShuffledOnes) {
   const Matched m = MakeMatched();
   const torch::Tensor shuffled = m.target_desc.index_select(1, torch::randperm(64));
-  const double matched = DescriptorLoss(m.source_desc, m.target_desc, m.source, m.target, 0.01, 0.05).item<double>();
-  const double wrong = DescriptorLoss(m.source_desc, shuffled, m.source, m.target, 0.01, 0.05).item<double>();
+  const double matched =
+      DescriptorLoss(m.source_desc, m.target_desc, m.source, m.target, 0.01, 0.05).item<double>();
+  const double wrong =
+      DescriptorLoss(m.source_desc, shuffled, m.source, m.target, 0.01, 0.05).item<double>();
   EXPECT_LT(matched, 0.5);
   EXPECT_GT(wrong, 3.0);  // about log(64) = 4.2 and more for confidently wrong matches
   EXPECT_DOUBLE_EQ(DescriptorHitRate(m.source_desc, m.target_desc, m.source, m.target, 0.01), 1.0);
@@ -68,7 +71,8 @@ TEST(DescriptorLoss, EntersTheTotalOnlyWhenWeightedAndInTheContextVariant) {
       EXPECT_EQ(b.total.item<double>(), a.total.item<double>());
     } else {
       EXPECT_GT(b.descriptor.item<double>(), 0.0);
-      EXPECT_NEAR(b.total.item<double>(), a.total.item<double>() + 0.5 * b.descriptor.item<double>(), 1e-5);
+      EXPECT_NEAR(b.total.item<double>(),
+                  a.total.item<double>() + 0.5 * b.descriptor.item<double>(), 1e-5);
     }
   }
 }
@@ -83,8 +87,8 @@ TEST(DescriptorLoss, TrainingOnItMakesLocalDescriptorsMoreDistinctive) {
   model.LoadWeights(RandomWeights(arch, 1));
   const torch::Tensor aligned = ApplyTransform(batch.gt, batch.source);
   auto loss = [&] {
-    return DescriptorLoss(model.LocalFeatures(batch.source), model.LocalFeatures(batch.target), aligned,
-                          batch.target, 0.05, 0.1);
+    return DescriptorLoss(model.LocalFeatures(batch.source), model.LocalFeatures(batch.target),
+                          aligned, batch.target, 0.05, 0.1);
   };
   const std::vector<Batch> val = {batch};
   const double hits_before = ValidationDescriptorHits(model, val);

@@ -56,7 +56,8 @@ class ParityTest : public ::testing::TestWithParam<std::string> {
     // Normalize the bracket to the unit sphere, as the pipeline would.
     TriangleMesh unit = mesh;
     const Eigen::Vector3f c = unit.vertices.rowwise().mean();
-    unit.vertices = (unit.vertices.colwise() - c) / (unit.vertices.colwise() - c).colwise().norm().maxCoeff();
+    unit.vertices =
+        (unit.vertices.colwise() - c) / (unit.vertices.colwise() - c).colwise().norm().maxCoeff();
     shape.mesh = &unit;
     pair_ = MakePair(shape, s, 3);
   }
@@ -81,26 +82,32 @@ TEST_P(ParityTest, TransformsAgreeForOneAndSeveralIterations) {
   torch::NoGradGuard no_grad;
   const Eigen::MatrixXf target_features = eigen_model_->Features(pair_.target);
   for (int k : {1, 3}) {
-    const ForwardOutput out = torch_model_->Forward(ToTorch(pair_.source), ToTorch(pair_.target), k);
+    const ForwardOutput out =
+        torch_model_->Forward(ToTorch(pair_.source), ToTorch(pair_.target), k);
     NetWorkspace workspace;
-    const CoarseResult e = eigen_model_->Register(pair_.source, pair_.target, target_features, k, workspace);
+    const CoarseResult e =
+        eigen_model_->Register(pair_.source, pair_.target, target_features, k, workspace);
     const Eigen::Matrix4f t = ToEigen(out.iterations.back().transform);
-    EXPECT_LT((t - e.transform).cwiseAbs().maxCoeff(), 1e-4) << "K = " << k << "\ntorch\n" << t << "\neigen\n"
-                                                           << e.transform;
-    EXPECT_NEAR(out.iterations.back().beta.item<float>(), e.iterations.back().beta, 1e-4 * (1 + e.iterations.back().beta));
+    EXPECT_LT((t - e.transform).cwiseAbs().maxCoeff(), 1e-4) << "K = " << k << "\ntorch\n"
+                                                             << t << "\neigen\n"
+                                                             << e.transform;
+    EXPECT_NEAR(out.iterations.back().beta.item<float>(), e.iterations.back().beta,
+                1e-4 * (1 + e.iterations.back().beta));
     EXPECT_NEAR(out.iterations.back().alpha.item<float>(), e.iterations.back().alpha,
                 1e-4 * (1 + e.iterations.back().alpha));
   }
 }
 
 TEST(LocalPairInputs, AreTheRuntimesPairFeaturesPerCloud) {
-  const Points a = GenerateCranfieldPart(CranfieldPart::kAngleBracket, 24).vertices.leftCols(80) / 100.0f;
+  const Points a =
+      GenerateCranfieldPart(CranfieldPart::kAngleBracket, 24).vertices.leftCols(80) / 100.0f;
   const Points b = a * 0.5f;
   torch::Tensor batch = torch::cat({ToTorch(a), ToTorch(b)}, 0);
   const torch::Tensor t = LocalPairInputs(batch, 6, 0.3);
   ASSERT_EQ(t.sizes(), (std::vector<int64_t>{2, 80, 6, kLocalPairInputs}));
   const Eigen::MatrixXf eb = LocalPairFeatures(b, 6, 0.3f);
-  const Eigen::Map<const Eigen::MatrixXf> tb(t[1].contiguous().data_ptr<float>(), eb.rows(), eb.cols());
+  const Eigen::Map<const Eigen::MatrixXf> tb(t[1].contiguous().data_ptr<float>(), eb.rows(),
+                                             eb.cols());
   EXPECT_EQ((tb - eb).cwiseAbs().maxCoeff(), 0.0f);
 }
 

@@ -26,13 +26,15 @@ TEST_P(TrainingLoss, DecreasesOnAFixedBatch) {
   torch::optim::Adam optimizer(model.parameters(), torch::optim::AdamOptions(1e-3));
   std::vector<double> losses;
   for (int step = 0; step < 20; ++step) {
-    const LossTerms loss = R3pmLoss(model.Forward(batch.source, batch.target, 2), batch.source, batch.target, batch.gt, {});
+    const LossTerms loss = R3pmLoss(model.Forward(batch.source, batch.target, 2), batch.source,
+                                    batch.target, batch.gt, {});
     optimizer.zero_grad();
     loss.total.backward();
     optimizer.step();
     losses.push_back(loss.total.item<double>());
   }
-  const double first = (losses[0] + losses[1] + losses[2]) / 3, last = (losses[17] + losses[18] + losses[19]) / 3;
+  const double first = (losses[0] + losses[1] + losses[2]) / 3,
+               last = (losses[17] + losses[18] + losses[19]) / 3;
   EXPECT_LT(last, 0.8 * first) << "first " << first << " last " << last;
 }
 

@@ -19,15 +19,22 @@ namespace {
   throw Error(ErrorCode::kInvalidArgument, "face orientations: " + what);
 }
 
-double Radians(double deg) { return deg * std::numbers::pi / 180.0; }
+double Radians(double deg) {
+  return deg * std::numbers::pi / 180.0;
+}
 
 void Check(const FaceDirectionOptions& o) {
-  if (o.neighbours < 4 || o.neighbours > 256) Fail("neighbours must be in [4, 256], got " + std::to_string(o.neighbours));
+  if (o.neighbours < 4 || o.neighbours > 256)
+    Fail("neighbours must be in [4, 256], got " + std::to_string(o.neighbours));
   if (!(o.max_surface_variation > 0 && o.max_surface_variation <= 1.0 / 3.0))
-    Fail("max_surface_variation must be in (0, 1/3], got " + std::to_string(o.max_surface_variation));
-  if (!(o.cluster_deg > 0 && o.cluster_deg <= 45)) Fail("cluster_deg must be in (0, 45], got " + std::to_string(o.cluster_deg));
-  if (o.max_directions < 1) Fail("max_directions must be >= 1, got " + std::to_string(o.max_directions));
-  if (!(o.min_share >= 0 && o.min_share <= 1)) Fail("min_share must be in [0, 1], got " + std::to_string(o.min_share));
+    Fail("max_surface_variation must be in (0, 1/3], got " +
+         std::to_string(o.max_surface_variation));
+  if (!(o.cluster_deg > 0 && o.cluster_deg <= 45))
+    Fail("cluster_deg must be in (0, 45], got " + std::to_string(o.cluster_deg));
+  if (o.max_directions < 1)
+    Fail("max_directions must be >= 1, got " + std::to_string(o.max_directions));
+  if (!(o.min_share >= 0 && o.min_share <= 1))
+    Fail("min_share must be in [0, 1], got " + std::to_string(o.min_share));
   if (o.max_cluster_normals < 1) Fail("max_cluster_normals must be >= 1");
 }
 
@@ -37,10 +44,12 @@ void Check(const FaceOrientationOptions& o, const std::vector<FaceDirection>& so
     Fail("angle_tolerance_deg must be in (0, 45], got " + std::to_string(o.angle_tolerance_deg));
   if (!(o.min_pair_angle_deg > 0 && o.min_pair_angle_deg < 90))
     Fail("min_pair_angle_deg must be in (0, 90), got " + std::to_string(o.min_pair_angle_deg));
-  if (o.axis_steps < 1 || o.axis_steps > 360) Fail("axis_steps must be in [1, 360], got " + std::to_string(o.axis_steps));
+  if (o.axis_steps < 1 || o.axis_steps > 360)
+    Fail("axis_steps must be in [1, 360], got " + std::to_string(o.axis_steps));
   if (!(o.distinct_deg >= 0 && o.distinct_deg <= 180))
     Fail("distinct_deg must be in [0, 180], got " + std::to_string(o.distinct_deg));
-  if (o.max_hypotheses < 1) Fail("max_hypotheses must be >= 1, got " + std::to_string(o.max_hypotheses));
+  if (o.max_hypotheses < 1)
+    Fail("max_hypotheses must be >= 1, got " + std::to_string(o.max_hypotheses));
   for (const auto* side : {&source, &target})
     for (const FaceDirection& d : *side)
       if (!d.direction.allFinite() || std::abs(d.direction.norm() - 1.0f) > 1e-3f)
@@ -49,7 +58,8 @@ void Check(const FaceOrientationOptions& o, const std::vector<FaceDirection>& so
 
 // Normals of the points that lie on a plane face (their neighbourhood is flat
 // and spans a patch, not a line: a line of a sparse scan has no normal).
-std::vector<Eigen::Vector3f> PlaneNormals(const Points& points, int neighbours, double max_variation) {
+std::vector<Eigen::Vector3f> PlaneNormals(const Points& points, int neighbours,
+                                          double max_variation) {
   constexpr float kMinPatchSpread = 0.01f;  // middle over largest eigenvalue
   const KdTree tree(points);
   std::vector<Eigen::Vector3f> normals;
@@ -58,7 +68,8 @@ std::vector<Eigen::Vector3f> PlaneNormals(const Points& points, int neighbours, 
         NeighbourhoodScatter(points, tree.KNearest(points.col(i), neighbours)));
     const Eigen::Vector3f lambda = eigen.eigenvalues();  // ascending
     if (!(lambda(2) > 0)) continue;
-    if (lambda(0) <= static_cast<float>(max_variation) * lambda.sum() && lambda(1) >= kMinPatchSpread * lambda(2))
+    if (lambda(0) <= static_cast<float>(max_variation) * lambda.sum() &&
+        lambda(1) >= kMinPatchSpread * lambda(2))
       normals.push_back(eigen.eigenvectors().col(0));
   }
   return normals;
@@ -67,16 +78,16 @@ std::vector<Eigen::Vector3f> PlaneNormals(const Points& points, int neighbours, 
 // Greedy: the normal with most unclaimed normals near it (as lines) seeds a
 // direction, refined to their principal direction, which claims its own.
 // Shares are of `total` points.
-std::vector<FaceDirection> ClusterNormals(const std::vector<Eigen::Vector3f>& all, Eigen::Index total,
-                                          const FaceDirectionOptions& options) {
+std::vector<FaceDirection> ClusterNormals(const std::vector<Eigen::Vector3f>& all,
+                                          Eigen::Index total, const FaceDirectionOptions& options) {
   if (all.empty()) return {};
   // Evenly strided (the clustering is quadratic); each kept normal stands for `weight` points.
   const size_t stride = (all.size() + static_cast<size_t>(options.max_cluster_normals) - 1) /
                         static_cast<size_t>(options.max_cluster_normals);
   std::vector<Eigen::Vector3f> normals;
   for (size_t i = 0; i < all.size(); i += stride) normals.push_back(all[i]);
-  const double weight =
-      static_cast<double>(all.size()) / static_cast<double>(normals.size()) / static_cast<double>(total);
+  const double weight = static_cast<double>(all.size()) / static_cast<double>(normals.size()) /
+                        static_cast<double>(total);
   const auto cos_in = static_cast<float>(std::cos(Radians(options.cluster_deg)));
   const size_t n = normals.size();
   std::vector<int> near(n, 0);
@@ -93,7 +104,8 @@ std::vector<FaceDirection> ClusterNormals(const std::vector<Eigen::Vector3f>& al
     for (size_t j = 0; j < n; ++j)
       if (!claimed[j] && std::abs(normals[seed].dot(normals[j])) > cos_in)
         scatter += normals[j] * normals[j].transpose();
-    const Eigen::Vector3f direction = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(scatter).eigenvectors().col(2);
+    const Eigen::Vector3f direction =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(scatter).eigenvectors().col(2);
     int members = 0;
     for (size_t j = 0; j < n; ++j) {
       if (claimed[j] || std::abs(direction.dot(normals[j])) <= cos_in) continue;
@@ -110,8 +122,8 @@ std::vector<FaceDirection> ClusterNormals(const std::vector<Eigen::Vector3f>& al
 
 // The rotation taking u1, u2 (and their cross product) onto v1, v2 (and theirs),
 // least squares when the angles differ a little.
-Eigen::Matrix3f AlignPair(const Eigen::Vector3f& u1, const Eigen::Vector3f& u2, const Eigen::Vector3f& v1,
-                          const Eigen::Vector3f& v2) {
+Eigen::Matrix3f AlignPair(const Eigen::Vector3f& u1, const Eigen::Vector3f& u2,
+                          const Eigen::Vector3f& v1, const Eigen::Vector3f& v2) {
   const Eigen::Matrix3f h = u1 * v1.transpose() + u2 * v2.transpose() +
                             u1.cross(u2).normalized() * v1.cross(v2).normalized().transpose();
   const Eigen::JacobiSVD<Eigen::Matrix3f> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
@@ -122,7 +134,8 @@ Eigen::Matrix3f AlignPair(const Eigen::Vector3f& u1, const Eigen::Vector3f& u2, 
 
 // Any unit vector perpendicular to `v`.
 Eigen::Vector3f Perpendicular(const Eigen::Vector3f& v) {
-  return v.cross(std::abs(v.x()) < 0.9f ? Eigen::Vector3f::UnitX() : Eigen::Vector3f::UnitY()).normalized();
+  return v.cross(std::abs(v.x()) < 0.9f ? Eigen::Vector3f::UnitX() : Eigen::Vector3f::UnitY())
+      .normalized();
 }
 
 // Angle between two directions taken as lines, in [0, pi/2].
@@ -137,15 +150,17 @@ struct Candidate {
 
 }  // namespace
 
-std::vector<FaceDirection> DominantFaceDirections(const Points& points, const FaceDirectionOptions& options) {
+std::vector<FaceDirection> DominantFaceDirections(const Points& points,
+                                                  const FaceDirectionOptions& options) {
   Check(options);
   if (!points.allFinite()) Fail("a point has a non-finite coordinate");
   if (points.cols() < options.neighbours) return {};
-  return ClusterNormals(PlaneNormals(points, options.neighbours, options.max_surface_variation), points.cols(),
-                        options);
+  return ClusterNormals(PlaneNormals(points, options.neighbours, options.max_surface_variation),
+                        points.cols(), options);
 }
 
-std::vector<FaceDirection> DominantFaceDirectionsOfNormals(const Normals& normals, const FaceDirectionOptions& options) {
+std::vector<FaceDirection> DominantFaceDirectionsOfNormals(const Normals& normals,
+                                                           const FaceDirectionOptions& options) {
   Check(options);
   std::vector<Eigen::Vector3f> all;
   for (Eigen::Index i = 0; i < normals.cols(); ++i) {
@@ -176,10 +191,12 @@ std::vector<Eigen::Matrix3f> FaceOrientationHypotheses(const std::vector<FaceDir
             for (const float s2 : {1.0f, -1.0f}) {
               const Eigen::Vector3f v1 = s1 * target[a].direction;
               const Eigen::Vector3f v2 = s2 * target[b].direction;
-              const double angle = std::acos(std::clamp(static_cast<double>(v1.dot(v2)), -1.0, 1.0));
+              const double angle =
+                  std::acos(std::clamp(static_cast<double>(v1.dot(v2)), -1.0, 1.0));
               if (std::abs(angle - source_angle) > tolerance) continue;
-              candidates.push_back({source[i].share * source[j].share * target[a].share * target[b].share,
-                                    AlignPair(u1, u2, v1, v2)});
+              candidates.push_back(
+                  {source[i].share * source[j].share * target[a].share * target[b].share,
+                   AlignPair(u1, u2, v1, v2)});
             }
         }
     }
@@ -189,15 +206,18 @@ std::vector<Eigen::Matrix3f> FaceOrientationHypotheses(const std::vector<FaceDir
       for (const FaceDirection& t : target)
         for (const float sign : {1.0f, -1.0f}) {
           const Eigen::Vector3f axis = sign * t.direction;
-          const Eigen::Matrix3f base = AlignPair(s.direction, Perpendicular(s.direction), axis, Perpendicular(axis));
+          const Eigen::Matrix3f base =
+              AlignPair(s.direction, Perpendicular(s.direction), axis, Perpendicular(axis));
           for (int k = 0; k < options.axis_steps; ++k) {
             const auto turn = static_cast<float>(2.0 * std::numbers::pi * k / options.axis_steps);
-            candidates.push_back({s.share * t.share, Eigen::AngleAxisf(turn, axis).toRotationMatrix() * base});
+            candidates.push_back(
+                {s.share * t.share, Eigen::AngleAxisf(turn, axis).toRotationMatrix() * base});
           }
         }
   }
-  std::stable_sort(candidates.begin(), candidates.end(),
-                   [](const Candidate& x, const Candidate& y) { return x.plausibility > y.plausibility; });
+  std::stable_sort(
+      candidates.begin(), candidates.end(),
+      [](const Candidate& x, const Candidate& y) { return x.plausibility > y.plausibility; });
   const auto distinct = static_cast<float>(Radians(options.distinct_deg));
   std::vector<Eigen::Matrix3f> out;
   for (const Candidate& c : candidates) {

@@ -43,8 +43,8 @@ void KdTree::Descend(int32_t node_index, float cell_distance, std::array<float, 
   const Node& node = nodes_[static_cast<size_t>(node_index)];
   if (node.axis < 0) {
     float d[kLeafSize];
-    LeafDistances(bucket_points_.col(0).data(), bucket_points_.col(1).data(), bucket_points_.col(2).data(),
-                  node.left_or_begin, node.right_or_end, query, d);
+    LeafDistances(bucket_points_.col(0).data(), bucket_points_.col(1).data(),
+                  bucket_points_.col(2).data(), node.left_or_begin, node.right_or_end, query, d);
     leaf(d, node.left_or_begin, node.right_or_end - node.left_or_begin);
     return;
   }
@@ -167,7 +167,8 @@ class KdTree::RadiusSearch {
              (a.squared_distance == b.squared_distance && a.index < b.index);
     };
     if (found_.size() > k) {
-      std::nth_element(found_.begin(), found_.begin() + static_cast<std::ptrdiff_t>(k), found_.end(), closer);
+      std::nth_element(found_.begin(), found_.begin() + static_cast<std::ptrdiff_t>(k),
+                       found_.end(), closer);
       found_.resize(k);
     }
     std::sort(found_.begin(), found_.end(), closer);
@@ -352,13 +353,15 @@ std::vector<Neighbor> KdTree::KNearest(const Eigen::Vector3f& query, int k) cons
   return KNearestSearch(*this, query, count).Run();
 }
 
-std::vector<Neighbor> KdTree::KNearestWithin(const Eigen::Vector3f& query, int k, float radius) const {
+std::vector<Neighbor> KdTree::KNearestWithin(const Eigen::Vector3f& query, int k,
+                                             float radius) const {
   if (k <= 0)
     throw Error(ErrorCode::kInvalidArgument,
                 "KdTree::KNearestWithin: k must be positive, got " + std::to_string(k));
   if (!(radius >= 0.0f) || !std::isfinite(radius))
-    throw Error(ErrorCode::kInvalidArgument,
-                "KdTree::KNearestWithin: radius must be finite and >= 0, got " + std::to_string(radius));
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        "KdTree::KNearestWithin: radius must be finite and >= 0, got " + std::to_string(radius));
   CheckQuery(query);
   return RadiusSearch(*this, query, radius * radius).Run(static_cast<size_t>(k));
 }

@@ -14,10 +14,10 @@
 namespace r3pm {
 namespace {
 
-constexpr int kVotedStarts = 3;        // docs/TUNING.md, "Hypotheses"
+constexpr int kVotedStarts = 3;  // docs/TUNING.md, "Hypotheses"
 constexpr int kDescriptorStarts = 4;
 constexpr int kFaceStarts = 3;
-constexpr int kFaceRotations = 16;     // rotations voted, of up to 128 pairings
+constexpr int kFaceRotations = 16;  // rotations voted, of up to 128 pairings
 
 using Ranked = std::vector<std::pair<double, Eigen::Matrix4f>>;
 
@@ -25,7 +25,8 @@ std::vector<Eigen::Matrix4f> BestFitting(const Ranked& ranked, int count) {
   std::vector<size_t> order(ranked.size());
   std::iota(order.begin(), order.end(), size_t{0});
   // Indices, not the pairs: std::stable_sort's buffer ignores Eigen's alignment.
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ranked[a].first > ranked[b].first; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return ranked[a].first > ranked[b].first; });
   std::vector<Eigen::Matrix4f> starts;
   for (size_t i = 0; i < order.size() && starts.size() < static_cast<size_t>(count); ++i)
     starts.push_back(ranked[order[i]].second);
@@ -34,10 +35,13 @@ std::vector<Eigen::Matrix4f> BestFitting(const Ranked& ranked, int count) {
 
 // `pose` moved to each of the `peaks` translations the vote at its rotation
 // finds; `coarse` votes with a quarter of the point pairs (for ranking many rotations).
-void AddVoted(const HypothesisContext& c, const Eigen::Matrix4f& pose, int peaks, bool coarse, Ranked& ranked) {
-  const Points moved = (pose.topLeftCorner<3, 3>() * c.scan).colwise() + pose.topRightCorner<3, 1>();
+void AddVoted(const HypothesisContext& c, const Eigen::Matrix4f& pose, int peaks, bool coarse,
+              Ranked& ranked) {
+  const Points moved =
+      (pose.topLeftCorner<3, 3>() * c.scan).colwise() + pose.topRightCorner<3, 1>();
   TranslationVoteOptions options;
-  options.cell = 0.5 * c.step;  // a start within a quarter step of the peak is well inside GICP's basin
+  options.cell =
+      0.5 * c.step;  // a start within a quarter step of the peak is well inside GICP's basin
   options.max_peaks = peaks;
   if (coarse) options.max_source /= 2, options.max_target /= 2;
   for (const TranslationPeak& peak : VoteTranslations(moved, c.cad.fine_points, options)) {
@@ -70,8 +74,9 @@ class DescriptorConsensus final : public PoseSource {
     options.max_hypotheses = kDescriptorStarts;
     options.seed = c.seed;
     std::vector<Eigen::Matrix4f> starts;
-    for (const PoseHypothesis& p : ContextHypotheses(*c.network_source, *c.source_context, c.cad.network_points,
-                                                     c.cad.network_features.bottomRows(dim), options))
+    for (const PoseHypothesis& p :
+         ContextHypotheses(*c.network_source, *c.source_context, c.cad.network_points,
+                           c.cad.network_features.bottomRows(dim), options))
       starts.push_back(p.transform);
     return starts;
   }
@@ -84,8 +89,8 @@ class PlaneFaces final : public PoseSource {
   std::vector<Eigen::Matrix4f> Propose(const HypothesisContext& c) const override {
     FaceOrientationOptions options;
     options.max_hypotheses = kFaceRotations;
-    const std::vector<Eigen::Matrix3f> rotations =
-        FaceOrientationHypotheses(DominantFaceDirections(c.scan, kScanFaceDirections), c.cad.face_directions, options);
+    const std::vector<Eigen::Matrix3f> rotations = FaceOrientationHypotheses(
+        DominantFaceDirections(c.scan, kScanFaceDirections), c.cad.face_directions, options);
     const Eigen::Vector3f centroid = c.scan.rowwise().mean();
     Ranked ranked;
     for (const Eigen::Matrix3f& rotation : rotations) {
@@ -102,10 +107,14 @@ class PlaneFaces final : public PoseSource {
 
 std::unique_ptr<PoseSource> MakeGlobalSource(HypothesisSource kind) {
   switch (kind) {
-    case HypothesisSource::kTranslationVotes: return std::make_unique<TranslationVotes>();
-    case HypothesisSource::kDescriptorConsensus: return std::make_unique<DescriptorConsensus>();
-    case HypothesisSource::kPlaneFaces: return std::make_unique<PlaneFaces>();
-    default: return nullptr;
+    case HypothesisSource::kTranslationVotes:
+      return std::make_unique<TranslationVotes>();
+    case HypothesisSource::kDescriptorConsensus:
+      return std::make_unique<DescriptorConsensus>();
+    case HypothesisSource::kPlaneFaces:
+      return std::make_unique<PlaneFaces>();
+    default:
+      return nullptr;
   }
 }
 

@@ -7,15 +7,15 @@
 #include <Eigen/Geometry>
 #include <numbers>
 
-#include "source_families.h"
 #include "r3pm/pipeline/cad_library.h"
+#include "source_families.h"
 
 namespace r3pm {
 namespace {
 
 // Turned about `axis` through the CAD centroid, after `pose`.
-Eigen::Matrix4f TurnedAboutCentroid(const Eigen::Matrix4f& pose, const CadModel& cad, const Eigen::Vector3f& axis,
-                                    float radians) {
+Eigen::Matrix4f TurnedAboutCentroid(const Eigen::Matrix4f& pose, const CadModel& cad,
+                                    const Eigen::Vector3f& axis, float radians) {
   Eigen::Matrix4f turn = Eigen::Matrix4f::Identity();
   turn.topLeftCorner<3, 3>() = Eigen::AngleAxisf(radians, axis).toRotationMatrix();
   turn.topRightCorner<3, 1>() = cad.fine_centroid - turn.topLeftCorner<3, 3>() * cad.fine_centroid;
@@ -28,7 +28,8 @@ std::vector<Eigen::Matrix4f> Shifted(const HypothesisContext& c, int first_step,
     for (int axis = 0; axis < 3; ++axis)
       for (const float sign : {1.0f, -1.0f}) {
         Eigen::Matrix4f start = c.best;
-        start.topRightCorner<3, 1>() += sign * static_cast<float>(steps) * c.step * c.cad.principal_axes.col(axis);
+        start.topRightCorner<3, 1>() +=
+            sign * static_cast<float>(steps) * c.step * c.cad.principal_axes.col(axis);
         starts.push_back(start);
       }
   return starts;
@@ -38,7 +39,9 @@ class NetworkEstimate final : public PoseSource {
  public:
   HypothesisSource kind() const override { return HypothesisSource::kNetwork; }
   bool anchored() const override { return false; }
-  std::vector<Eigen::Matrix4f> Propose(const HypothesisContext& c) const override { return {c.estimate}; }
+  std::vector<Eigen::Matrix4f> Propose(const HypothesisContext& c) const override {
+    return {c.estimate};
+  }
 };
 
 // Half turns about each principal axis (the end-for-end confusions of a part
@@ -57,7 +60,8 @@ class SymmetricFlips final : public PoseSource {
     for (int axis = 2; axis >= 0; --axis)
       starts.push_back(TurnedAboutCentroid(c.best, c.cad, c.cad.principal_axes.col(axis), half));
     for (const float sign : {1.0f, -1.0f})
-      starts.push_back(TurnedAboutCentroid(c.best, c.cad, c.cad.principal_axes.col(2), sign * half / 2));
+      starts.push_back(
+          TurnedAboutCentroid(c.best, c.cad, c.cad.principal_axes.col(2), sign * half / 2));
     return starts;
   }
 };
@@ -66,7 +70,9 @@ class LocalShifts final : public PoseSource {
  public:
   HypothesisSource kind() const override { return HypothesisSource::kLocalShifts; }
   bool anchored() const override { return true; }
-  std::vector<Eigen::Matrix4f> Propose(const HypothesisContext& c) const override { return Shifted(c, 1, 1); }
+  std::vector<Eigen::Matrix4f> Propose(const HypothesisContext& c) const override {
+    return Shifted(c, 1, 1);
+  }
 };
 
 class FarShifts final : public PoseSource {
@@ -87,7 +93,8 @@ class LocalTurns final : public PoseSource {
     std::vector<Eigen::Matrix4f> starts;
     for (int axis = 0; axis < 3; ++axis)
       for (const float sign : {1.0f, -1.0f})
-        starts.push_back(TurnedAboutCentroid(c.best, c.cad, c.cad.principal_axes.col(axis), sign * turn));
+        starts.push_back(
+            TurnedAboutCentroid(c.best, c.cad, c.cad.principal_axes.col(axis), sign * turn));
     return starts;
   }
 };
@@ -96,12 +103,18 @@ class LocalTurns final : public PoseSource {
 
 std::unique_ptr<PoseSource> MakeLocalSource(HypothesisSource kind) {
   switch (kind) {
-    case HypothesisSource::kNetwork: return std::make_unique<NetworkEstimate>();
-    case HypothesisSource::kSymmetricFlips: return std::make_unique<SymmetricFlips>();
-    case HypothesisSource::kLocalShifts: return std::make_unique<LocalShifts>();
-    case HypothesisSource::kFarShifts: return std::make_unique<FarShifts>();
-    case HypothesisSource::kLocalTurns: return std::make_unique<LocalTurns>();
-    default: return nullptr;
+    case HypothesisSource::kNetwork:
+      return std::make_unique<NetworkEstimate>();
+    case HypothesisSource::kSymmetricFlips:
+      return std::make_unique<SymmetricFlips>();
+    case HypothesisSource::kLocalShifts:
+      return std::make_unique<LocalShifts>();
+    case HypothesisSource::kFarShifts:
+      return std::make_unique<FarShifts>();
+    case HypothesisSource::kLocalTurns:
+      return std::make_unique<LocalTurns>();
+    default:
+      return nullptr;
   }
 }
 

@@ -25,14 +25,16 @@ using Clock = std::chrono::steady_clock;
 // starts again around whatever they found. When it explains little (a scan
 // turned beyond the network's reach), the global sources first.
 constexpr HypothesisSource kNearSchedule[] = {
-    HypothesisSource::kLocalShifts,      HypothesisSource::kTranslationVotes, HypothesisSource::kSymmetricFlips,
-    HypothesisSource::kLocalTurns,       HypothesisSource::kDescriptorConsensus, HypothesisSource::kPlaneFaces,
-    HypothesisSource::kTranslationVotes, HypothesisSource::kSymmetricFlips,   HypothesisSource::kLocalShifts,
-    HypothesisSource::kFarShifts,
+    HypothesisSource::kLocalShifts,         HypothesisSource::kTranslationVotes,
+    HypothesisSource::kSymmetricFlips,      HypothesisSource::kLocalTurns,
+    HypothesisSource::kDescriptorConsensus, HypothesisSource::kPlaneFaces,
+    HypothesisSource::kTranslationVotes,    HypothesisSource::kSymmetricFlips,
+    HypothesisSource::kLocalShifts,         HypothesisSource::kFarShifts,
 };
 constexpr HypothesisSource kFarSchedule[] = {
-    HypothesisSource::kDescriptorConsensus, HypothesisSource::kPlaneFaces,     HypothesisSource::kLocalShifts,
-    HypothesisSource::kTranslationVotes,    HypothesisSource::kSymmetricFlips, HypothesisSource::kLocalTurns,
+    HypothesisSource::kDescriptorConsensus, HypothesisSource::kPlaneFaces,
+    HypothesisSource::kLocalShifts,         HypothesisSource::kTranslationVotes,
+    HypothesisSource::kSymmetricFlips,      HypothesisSource::kLocalTurns,
     HypothesisSource::kFarShifts,
 };
 // The estimate explains the scan "in part" from this share of the accept score
@@ -53,41 +55,51 @@ double DegreesApart(const Eigen::Matrix3f& a, const Eigen::Matrix3f& b) {
   return RotationErrorDeg(a.cast<double>(), b.cast<double>());
 }
 
-Eigen::Matrix4f Inverse(const Eigen::Matrix4f& t) { return InverseRigid(t.cast<double>()).cast<float>(); }
+Eigen::Matrix4f Inverse(const Eigen::Matrix4f& t) {
+  return InverseRigid(t.cast<double>()).cast<float>();
+}
 
 // Best first; ties keep the order they were found in.
 std::vector<size_t> ByScore(const std::vector<Candidate>& candidates) {
   std::vector<size_t> order(candidates.size());
   std::iota(order.begin(), order.end(), size_t{0});
-  std::stable_sort(order.begin(), order.end(),
-                   [&](size_t a, size_t b) { return candidates[a].score.score > candidates[b].score.score; });
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return candidates[a].score.score > candidates[b].score.score;
+  });
   return order;
 }
 
 // The highest-scoring candidate that is not the same placement as `winner`.
-const Candidate* RunnerUp(const std::vector<Candidate>& candidates, const std::vector<size_t>& order,
-                          const Candidate& winner, const CadModel& cad, double distinct_translation) {
+const Candidate* RunnerUp(const std::vector<Candidate>& candidates,
+                          const std::vector<size_t>& order, const Candidate& winner,
+                          const CadModel& cad, double distinct_translation) {
   for (const size_t i : order)
-    if (!SamePlacement(candidates[i].fine.transform, winner.fine.transform, cad, kDistinctDeg, distinct_translation))
+    if (!SamePlacement(candidates[i].fine.transform, winner.fine.transform, cad, kDistinctDeg,
+                       distinct_translation))
       return &candidates[i];
   return nullptr;
 }
 
-Verdict Judge(const Candidate& best, const Candidate* runner_up, const HypothesisSettings& settings) {
+Verdict Judge(const Candidate& best, const Candidate* runner_up,
+              const HypothesisSettings& settings) {
   Verdict verdict;
   verdict.score = best.score.score;
   // Absolute: within the margin the estimate may have ordered the two (below).
   verdict.margin = std::abs(best.score.score - (runner_up ? runner_up->score.score : 0.0));
-  if (verdict.score < settings.accept_score) verdict.status = VerdictStatus::kRejected;
-  else if (verdict.margin < settings.ambiguity_margin) verdict.status = VerdictStatus::kAmbiguous;
-  else verdict.status = VerdictStatus::kAligned;
+  if (verdict.score < settings.accept_score)
+    verdict.status = VerdictStatus::kRejected;
+  else if (verdict.margin < settings.ambiguity_margin)
+    verdict.status = VerdictStatus::kAmbiguous;
+  else
+    verdict.status = VerdictStatus::kAligned;
   return verdict;
 }
 
 // Of the poses the part's verified symmetries make the same placement as
 // `pose`, the one nearest `estimate` (the caller's guess, or the network's):
 // a symmetric part's answer stays where the caller expects it.
-Eigen::Matrix4f NearestEquivalent(const Eigen::Matrix4f& pose, const Eigen::Matrix4f& estimate, const CadModel& cad) {
+Eigen::Matrix4f NearestEquivalent(const Eigen::Matrix4f& pose, const Eigen::Matrix4f& estimate,
+                                  const CadModel& cad) {
   const Eigen::Matrix4d n = SimilarityMatrix(cad.normalization);
   const Eigen::Matrix4d n_inverse = SimilarityMatrix(cad.normalization.Inverse());
   const auto off_deg = [&](const Eigen::Matrix4f& p) {
@@ -111,15 +123,18 @@ Eigen::Matrix4f NearestEquivalent(const Eigen::Matrix4f& pose, const Eigen::Matr
 
 const char* ToString(VerdictStatus status) {
   switch (status) {
-    case VerdictStatus::kAligned: return "aligned";
-    case VerdictStatus::kAmbiguous: return "ambiguous";
-    case VerdictStatus::kRejected: return "rejected";
+    case VerdictStatus::kAligned:
+      return "aligned";
+    case VerdictStatus::kAmbiguous:
+      return "ambiguous";
+    case VerdictStatus::kRejected:
+      return "rejected";
   }
   return "?";
 }
 
-bool SamePlacement(const Eigen::Matrix4f& a, const Eigen::Matrix4f& b, const CadModel& cad, double rotation_deg,
-                   double translation) {
+bool SamePlacement(const Eigen::Matrix4f& a, const Eigen::Matrix4f& b, const CadModel& cad,
+                   double rotation_deg, double translation) {
   // d maps the part's placement under a onto that under b (normalized CAD frame).
   const Eigen::Matrix4d d = (b * Inverse(a)).cast<double>();
   const Eigen::Matrix4d n = SimilarityMatrix(cad.normalization);
@@ -144,25 +159,29 @@ bool SamePlacement(const Eigen::Matrix4f& a, const Eigen::Matrix4f& b, const Cad
   return false;
 }
 
-SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine, const HypothesisSettings& settings,
+SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine,
+                              const HypothesisSettings& settings,
                               const std::function<void(SearchPhase)>& still_wanted) {
   settings.Validate();
   const Stopwatch watch;
   const Clock::time_point start = Clock::now();
   Clock::time_point probe_until =
-      start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(settings.budget_ms));
+      start + std::chrono::duration_cast<Clock::duration>(
+                  std::chrono::duration<double, std::milli>(settings.budget_ms));
   // Leave at least half the time to the deadline for the final refinement and evaluation.
   if (input.deadline) probe_until = std::min(probe_until, start + (*input.deadline - start) / 2);
 
   SearchResult result;
-  const Verifier verifier(input.verification_scan, input.cad, input.sensor, input.tau, settings.probe_points);
+  const Verifier verifier(input.verification_scan, input.cad, input.sensor, input.tau,
+                          settings.probe_points);
   result.tau = verifier.tau();
   result.noise = verifier.noise();
   const float step = static_cast<float>(fine.max_correspondence_distance);
   const double distinct_translation = step;
 
   // The fine subset is a random sample: its first columns are one too.
-  const Points probe_scan = input.scan.leftCols(std::min<Eigen::Index>(settings.probe_points, input.scan.cols()));
+  const Points probe_scan =
+      input.scan.leftCols(std::min<Eigen::Index>(settings.probe_points, input.scan.cols()));
   const std::shared_ptr<const FineSource> probe_source = FineSource::Build(probe_scan, fine);
   FineSettings probe_settings = fine;
   probe_settings.max_iterations = settings.probe_iterations;
@@ -174,7 +193,9 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   context.network_source = input.network_source;
   context.source_context = input.source_context;
   context.seed = input.seed;
-  context.fitness = [&](const Eigen::Matrix4f& pose) { return verifier.Score(pose, Verifier::Detail::kProbe).scan_share; };
+  context.fitness = [&](const Eigen::Matrix4f& pose) {
+    return verifier.Score(pose, Verifier::Detail::kProbe).scan_share;
+  };
 
   std::vector<Candidate> probes;
   size_t best = 0;
@@ -185,14 +206,15 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
     const Candidate& winner = probes[order.front()];
     HypothesisSettings stop = settings;
     stop.accept_score = std::max(settings.accept_score, settings.stop_score);
-    return Judge(winner, RunnerUp(probes, order, winner, input.cad, distinct_translation), stop).status ==
-           VerdictStatus::kAligned;
+    return Judge(winner, RunnerUp(probes, order, winner, input.cad, distinct_translation), stop)
+               .status == VerdictStatus::kAligned;
   };
   bool flips_seen = (settings.sources & SourceBit(HypothesisSource::kSymmetricFlips)) == 0;
   std::vector<HypothesisSource> schedule{HypothesisSource::kNetwork};
   for (size_t next = 0; next < schedule.size(); ++next) {
     const HypothesisSource kind = schedule[next];
-    const bool wanted = kind == HypothesisSource::kNetwork || (settings.sources & SourceBit(kind)) != 0;
+    const bool wanted =
+        kind == HypothesisSource::kNetwork || (settings.sources & SourceBit(kind)) != 0;
     if (!wanted) continue;
     if (out_of_time()) {
       result.budget_spent = true;
@@ -202,9 +224,9 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
     std::optional<Eigen::Matrix4f>& anchor = anchors[static_cast<int>(kind)];
     if (source->anchored() && anchor) {
       const Eigen::Matrix4f moved = context.best * Inverse(*anchor);
-      const bool turned = DegreesApart(context.best.topLeftCorner<3, 3>(), anchor->topLeftCorner<3, 3>()) >= kMovedDeg;
-      if (!turned && moved.topRightCorner<3, 1>().norm() < 0.25f * step)
-        continue;
+      const bool turned = DegreesApart(context.best.topLeftCorner<3, 3>(),
+                                       anchor->topLeftCorner<3, 3>()) >= kMovedDeg;
+      if (!turned && moved.topRightCorner<3, 1>().norm() < 0.25f * step) continue;
     }
     anchor = context.best;
     const Stopwatch source_watch;
@@ -231,9 +253,12 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
     result.hypotheses += record.hypotheses;
     context.best = probes[best].fine.transform;
     if (kind == HypothesisSource::kNetwork && next == 0) {
-      const bool plausible = probes.front().score.score >= kPlausibleShareOfAccept * settings.accept_score;
-      if (plausible) schedule.insert(schedule.end(), std::begin(kNearSchedule), std::end(kNearSchedule));
-      else schedule.insert(schedule.end(), std::begin(kFarSchedule), std::end(kFarSchedule));
+      const bool plausible =
+          probes.front().score.score >= kPlausibleShareOfAccept * settings.accept_score;
+      if (plausible)
+        schedule.insert(schedule.end(), std::begin(kNearSchedule), std::end(kNearSchedule));
+      else
+        schedule.insert(schedule.end(), std::begin(kFarSchedule), std::end(kFarSchedule));
     }
     if (result.budget_spent) break;
     flips_seen = flips_seen || kind == HypothesisSource::kSymmetricFlips;
@@ -247,13 +272,15 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   const Stopwatch refine_watch;
   const std::shared_ptr<const FineSource> full_source = FineSource::Build(input.scan, fine);
   const std::vector<size_t> by_probe = ByScore(probes);
-  const double within_reach = probes[by_probe.front()].score.score - 2 * settings.ambiguity_margin - kSameScore;
+  const double within_reach =
+      probes[by_probe.front()].score.score - 2 * settings.ambiguity_margin - kSameScore;
   std::vector<Candidate> finalists;
   std::vector<size_t> found_at;  // each finalist's probe index: earlier wins ties
   const auto refine = [&](size_t i) {
     if (still_wanted) still_wanted(SearchPhase::kRefining);
     Candidate finalist;
-    finalist.fine = RefineAlignment(*full_source, *input.cad.fine_target, probes[i].fine.transform, fine);
+    finalist.fine =
+        RefineAlignment(*full_source, *input.cad.fine_target, probes[i].fine.transform, fine);
     finalist.fine.iterations += probes[i].fine.iterations;
     finalist.score = verifier.Score(finalist.fine.transform, Verifier::Detail::kFull);
     finalist.source = probes[i].source;
@@ -268,7 +295,8 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   for (const size_t i : by_probe) {
     if (placements >= settings.finalists || probes[i].score.score < within_reach) break;
     const bool repeated = std::any_of(finalists.begin(), finalists.end(), [&](const Candidate& f) {
-      return SamePlacement(f.fine.transform, probes[i].fine.transform, input.cad, kDistinctDeg, distinct_translation);
+      return SamePlacement(f.fine.transform, probes[i].fine.transform, input.cad, kDistinctDeg,
+                           distinct_translation);
     });
     if (!repeated) refine(i), ++placements;
   }
@@ -277,9 +305,10 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   // guess put it when the part's symmetry cannot tell them apart.
   size_t winner = ByScore(finalists).front();
   for (size_t j = 0; j < finalists.size(); ++j)
-    if (found_at[j] < found_at[winner] && finalists[j].score.score >= finalists[winner].score.score - kSameScore &&
-        SamePlacement(finalists[j].fine.transform, finalists[winner].fine.transform, input.cad, kDistinctDeg,
-                      distinct_translation))
+    if (found_at[j] < found_at[winner] &&
+        finalists[j].score.score >= finalists[winner].score.score - kSameScore &&
+        SamePlacement(finalists[j].fine.transform, finalists[winner].fine.transform, input.cad,
+                      kDistinctDeg, distinct_translation))
       winner = j;
   std::swap(finalists[winner], finalists.front());
   std::swap(found_at[winner], found_at.front());
@@ -287,21 +316,26 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   result.best = finalists.front();
   // The runner-up among the finalists; else the best different probe, as probed
   // (out of reach of the winner, so its refinement could not change the verdict).
-  const Candidate* runner_up = RunnerUp(finalists, order, result.best, input.cad, distinct_translation);
-  if (!runner_up) runner_up = RunnerUp(probes, by_probe, result.best, input.cad, distinct_translation);
+  const Candidate* runner_up =
+      RunnerUp(finalists, order, result.best, input.cad, distinct_translation);
+  if (!runner_up)
+    runner_up = RunnerUp(probes, by_probe, result.best, input.cad, distinct_translation);
   if (runner_up) result.runner_up = *runner_up;
   // Two placements the scan cannot tell apart (within the margin): the one
   // nearer the estimate first. A partial view of a near-symmetric part fits its
   // flip about as well as the truth; the estimate (the caller's guess, or the
   // network's) is the evidence left.
   const auto off_estimate = [&](const Candidate& c) {
-    return DegreesApart(c.fine.transform.topLeftCorner<3, 3>(), input.estimate.topLeftCorner<3, 3>());
+    return DegreesApart(c.fine.transform.topLeftCorner<3, 3>(),
+                        input.estimate.topLeftCorner<3, 3>());
   };
-  if (result.runner_up && result.runner_up->score.score >= result.best.score.score - settings.ambiguity_margin &&
+  if (result.runner_up &&
+      result.runner_up->score.score >= result.best.score.score - settings.ambiguity_margin &&
       off_estimate(*result.runner_up) < off_estimate(result.best))
     std::swap(result.best, *result.runner_up);
   result.verdict = Judge(result.best, result.runner_up ? &*result.runner_up : nullptr, settings);
-  result.best.fine.transform = NearestEquivalent(result.best.fine.transform, input.estimate, input.cad);
+  result.best.fine.transform =
+      NearestEquivalent(result.best.fine.transform, input.estimate, input.cad);
   result.refine_ms = refine_watch.ElapsedMs();
   return result;
 }

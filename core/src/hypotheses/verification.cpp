@@ -63,9 +63,11 @@ ScanNoise EstimateScanNoise(const KdTree& tree, int samples, int neighbours) {
   for (Eigen::Index i = 0; i < scan.cols(); i += stride) {
     const std::vector<Neighbor> near = tree.KNearest(scan.col(i), neighbours + 1);
     spacing.push_back(std::sqrt(near[1].squared_distance));
-    const Eigen::Matrix3f covariance = NeighbourhoodScatter(scan, near) / static_cast<float>(near.size());
-    const float smallest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(covariance, Eigen::EigenvaluesOnly)
-                               .eigenvalues()(0);
+    const Eigen::Matrix3f covariance =
+        NeighbourhoodScatter(scan, near) / static_cast<float>(near.size());
+    const float smallest =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(covariance, Eigen::EigenvaluesOnly)
+            .eigenvalues()(0);
     sigma.push_back(std::sqrt(std::max(0.0f, smallest)));
   }
   noise.sigma = Median(sigma);
@@ -73,8 +75,9 @@ ScanNoise EstimateScanNoise(const KdTree& tree, int samples, int neighbours) {
   return noise;
 }
 
-Verifier::Verifier(const Points& scan, const CadModel& cad, const std::optional<Eigen::Vector3f>& sensor,
-                   double requested_tau, Eigen::Index probe_points)
+Verifier::Verifier(const Points& scan, const CadModel& cad,
+                   const std::optional<Eigen::Vector3f>& sensor, double requested_tau,
+                   Eigen::Index probe_points)
     : cad_(cad), scan_(scan), probe_scan_(Strided(scan, probe_points)), scan_tree_(scan) {
   if (scan.cols() < 20 || !scan.allFinite())
     throw Error(ErrorCode::kInvalidArgument, "Verifier: needs at least 20 finite scan points");
@@ -82,7 +85,8 @@ Verifier::Verifier(const Points& scan, const CadModel& cad, const std::optional<
     throw Error(ErrorCode::kInvalidArgument, "Verifier: tolerance must be positive and finite");
   noise_ = EstimateScanNoise(scan_tree_);
   const double diagonal = cad.bounding_box_diagonal * cad.normalization.scale;
-  tau_ = std::max(requested_tau, std::min(kNoiseSigmas * noise_.sigma, kMaxTauShareOfDiagonal * diagonal));
+  tau_ = std::max(requested_tau,
+                  std::min(kNoiseSigmas * noise_.sigma, kMaxTauShareOfDiagonal * diagonal));
 
   if (!sensor || !sensor->allFinite()) return;
   const Eigen::Vector3f centroid = scan_.rowwise().mean();
@@ -119,9 +123,11 @@ Verifier::Verifier(const Points& scan, const CadModel& cad, const std::optional<
   int x, y;
   float r;
   for (Eigen::Index i = 0; i < scan_.cols(); ++i)
-    if (Project(scan_.col(i), scan_image_.pixel, x, y, r) && r > At(scan_image_, x, y) + HiddenMargin(scan_image_, r))
+    if (Project(scan_.col(i), scan_image_.pixel, x, y, r) &&
+        r > At(scan_image_, x, y) + HiddenMargin(scan_image_, r))
       ++hidden;
-  if (static_cast<double>(hidden) > kMaxSelfHiddenShare * static_cast<double>(scan_.cols())) viewpoint_.reset();
+  if (static_cast<double>(hidden) > kMaxSelfHiddenShare * static_cast<double>(scan_.cols()))
+    viewpoint_.reset();
 }
 
 float Verifier::HiddenMargin(const RangeImage& image, float range) const {
@@ -133,7 +139,8 @@ bool Verifier::Project(const Eigen::Vector3f& p, float pixel, int& x, int& y, fl
   const Eigen::Vector3f d = p - viewpoint_->eye;
   const float depth = d.dot(viewpoint_->axis);
   if (!(depth > 0)) return false;
-  const float u = d.dot(viewpoint_->right) / depth / pixel, v = d.dot(viewpoint_->down) / depth / pixel;
+  const float u = d.dot(viewpoint_->right) / depth / pixel,
+              v = d.dot(viewpoint_->down) / depth / pixel;
   if (!(std::abs(u) < 1e7f && std::abs(v) < 1e7f)) return false;
   x = static_cast<int>(std::floor(u));
   y = static_cast<int>(std::floor(v));
@@ -145,7 +152,8 @@ Verifier::RangeImage Verifier::Render(const Points& points, float pixel) const {
   RangeImage image;
   image.pixel = pixel;
   for (int attempt = 0; attempt < 16; ++attempt) {
-    int x_min = std::numeric_limits<int>::max(), y_min = x_min, x_max = std::numeric_limits<int>::min(), y_max = x_max;
+    int x_min = std::numeric_limits<int>::max(), y_min = x_min,
+        x_max = std::numeric_limits<int>::min(), y_max = x_max;
     int x, y;
     float r;
     for (Eigen::Index i = 0; i < points.cols(); ++i) {
@@ -197,7 +205,8 @@ double Verifier::SeenShare(const Eigen::Matrix4f& pose, Detail detail, double& s
     cad.col(i) = r * cad_.fine_points.col(i * stride) + t;
     normals.col(i) = r * cad_.fine_normals.col(i * stride);
   }
-  const RangeImage cad_image = Render(cad, cad_pixel_ * static_cast<float>(std::sqrt(static_cast<double>(stride))));
+  const RangeImage cad_image =
+      Render(cad, cad_pixel_ * static_cast<float>(std::sqrt(static_cast<double>(stride))));
   if (cad_image.range.empty()) {
     seen_through = 0;
     return 0;
@@ -214,16 +223,20 @@ double Verifier::SeenShare(const Eigen::Matrix4f& pose, Detail detail, double& s
     const float facing = normals.col(i).dot(q - viewpoint_->eye) / range;
     if (cad_.fine_normals_oriented && facing > 0) continue;
     if (std::abs(facing) < kMinFacingCos) continue;
-    if (range > At(cad_image, x, y) + HiddenMargin(cad_image, range)) continue;  // hidden by the part itself
+    if (range > At(cad_image, x, y) + HiddenMargin(cad_image, range))
+      continue;  // hidden by the part itself
     if (scan_tree_.AnyWithin(q, explain_radius)) {
       ++explained;
       continue;
     }
     if (!Project(q, scan_image_.pixel, sx, sy, scan_range)) continue;
     const float seen = NearestAround(scan_image_, sx, sy);
-    if (seen < range - tau) continue;  // behind a nearer return: clutter or the part's own other side
-    if (seen > range + tau && seen < kInf) ++through;
-    else ++unexplained;
+    if (seen < range - tau)
+      continue;  // behind a nearer return: clutter or the part's own other side
+    if (seen > range + tau && seen < kInf)
+      ++through;
+    else
+      ++unexplained;
   }
   const Eigen::Index visible = explained + through + unexplained;
   seen_through = visible > 0 ? static_cast<double>(through) / static_cast<double>(visible) : 0;
@@ -237,11 +250,14 @@ VerificationScore Verifier::Score(const Eigen::Matrix4f& pose, Detail detail) co
   const Similarity& n = cad_.normalization;
   const auto inverse_scale = static_cast<float>(1.0 / n.scale);
   const Eigen::Matrix3f r = pose.topLeftCorner<3, 3>() * inverse_scale;
-  const Eigen::Vector3f t = (pose.topRightCorner<3, 1>() - n.translation.cast<float>()) * inverse_scale;
+  const Eigen::Vector3f t =
+      (pose.topRightCorner<3, 1>() - n.translation.cast<float>()) * inverse_scale;
   const auto tau_cad = static_cast<float>(tau_ / n.scale);
   Eigen::Index inliers = 0;
-  for (Eigen::Index i = 0; i < scan.cols(); ++i) inliers += cad_.evaluation_tree.AnyWithin(r * scan.col(i) + t, tau_cad);
-  score.scan_share = scan.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(scan.cols()) : 0;
+  for (Eigen::Index i = 0; i < scan.cols(); ++i)
+    inliers += cad_.evaluation_tree.AnyWithin(r * scan.col(i) + t, tau_cad);
+  score.scan_share =
+      scan.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(scan.cols()) : 0;
   if (!viewpoint_) {
     score.score = score.scan_share;
     return score;

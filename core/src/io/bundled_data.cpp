@@ -32,9 +32,13 @@ std::filesystem::path BundledDataDir() {
   return dir;
 }
 
-std::filesystem::path DefaultModelPath() { return BundledDataDir() / "models" / "r3pm-default.r3w"; }
+std::filesystem::path DefaultModelPath() {
+  return BundledDataDir() / "models" / "r3pm-default.r3w";
+}
 
-std::filesystem::path DefaultCadDir() { return BundledDataDir() / "cad"; }
+std::filesystem::path DefaultCadDir() {
+  return BundledDataDir() / "cad";
+}
 
 std::filesystem::path BundledSample(const std::filesystem::path& name) {
   return BundledDataDir() / "samples" / name;

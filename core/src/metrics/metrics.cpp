@@ -65,7 +65,8 @@ AlignmentQuality EvaluateAlignment(const Points& aligned_source, const Points& t
   const Points& reverse = chamfer_target != nullptr ? *chamfer_target : target;
   CheckCloud(reverse, "chamfer target");
   const KdTree source_tree(aligned_source);
-  quality.chamfer = MeanDistance(to_target) + MeanDistance(source_tree.NearestAll(reverse, threads));
+  quality.chamfer =
+      MeanDistance(to_target) + MeanDistance(source_tree.NearestAll(reverse, threads));
   return quality;
 }
 

@@ -21,30 +21,37 @@ void CheckInputs(const Points& points, const Eigen::MatrixXf& descriptors, const
   const std::string side(what);
   if (points.cols() < 3)
     throw Error(ErrorCode::kInvalidArgument, "context hypotheses: the " + side + " cloud has " +
-                                                 std::to_string(points.cols()) + " points; at least 3 are needed");
+                                                 std::to_string(points.cols()) +
+                                                 " points; at least 3 are needed");
   if (descriptors.cols() != points.cols() || descriptors.rows() == 0)
-    throw Error(ErrorCode::kInvalidArgument,
-                "context hypotheses: the " + side + " descriptors are " + std::to_string(descriptors.rows()) +
-                    " x " + std::to_string(descriptors.cols()) + " for " + std::to_string(points.cols()) +
-                    " points");
+    throw Error(ErrorCode::kInvalidArgument, "context hypotheses: the " + side +
+                                                 " descriptors are " +
+                                                 std::to_string(descriptors.rows()) + " x " +
+                                                 std::to_string(descriptors.cols()) + " for " +
+                                                 std::to_string(points.cols()) + " points");
   if (!points.allFinite() || !descriptors.allFinite())
-    throw Error(ErrorCode::kInvalidArgument, "context hypotheses: the " + side + " input is not finite");
+    throw Error(ErrorCode::kInvalidArgument,
+                "context hypotheses: the " + side + " input is not finite");
 }
 
 void CheckOptions(const ContextHypothesisOptions& o) {
   const auto positive = [](float v) { return std::isfinite(v) && v > 0; };
   if (o.iterations < 1 || o.iterations > 1'000'000)
-    throw Error(ErrorCode::kInvalidArgument, "context hypotheses: iterations must be in 1..1000000, got " +
-                                                 std::to_string(o.iterations));
+    throw Error(ErrorCode::kInvalidArgument,
+                "context hypotheses: iterations must be in 1..1000000, got " +
+                    std::to_string(o.iterations));
   if (o.max_hypotheses < 1 || o.max_hypotheses > 100)
-    throw Error(ErrorCode::kInvalidArgument, "context hypotheses: max_hypotheses must be in 1..100, got " +
-                                                 std::to_string(o.max_hypotheses));
+    throw Error(ErrorCode::kInvalidArgument,
+                "context hypotheses: max_hypotheses must be in 1..100, got " +
+                    std::to_string(o.max_hypotheses));
   if (!positive(o.inlier_distance) || !positive(o.min_edge) || !positive(o.distinct_rotation_deg))
     throw Error(ErrorCode::kInvalidArgument,
-                "context hypotheses: inlier_distance, min_edge and distinct_rotation_deg must be positive and finite");
+                "context hypotheses: inlier_distance, min_edge and distinct_rotation_deg must be "
+                "positive and finite");
   if (!(o.edge_similarity > 0 && o.edge_similarity <= 1))
-    throw Error(ErrorCode::kInvalidArgument, "context hypotheses: edge_similarity must be in (0, 1], got " +
-                                                 std::to_string(o.edge_similarity));
+    throw Error(ErrorCode::kInvalidArgument,
+                "context hypotheses: edge_similarity must be in (0, 1], got " +
+                    std::to_string(o.edge_similarity));
 }
 
 Eigen::MatrixXf UnitColumns(const Eigen::MatrixXf& d) {
@@ -57,8 +64,10 @@ Eigen::MatrixXf UnitColumns(const Eigen::MatrixXf& d) {
 }
 
 // Each point's nearest descriptor on the other side, both ways; a mutual pair once.
-std::vector<Correspondence> Correspondences(const Eigen::MatrixXf& source_d, const Eigen::MatrixXf& cad_d) {
-  const Eigen::MatrixXf similarity = UnitColumns(source_d).transpose() * UnitColumns(cad_d);  // N x M cosines
+std::vector<Correspondence> Correspondences(const Eigen::MatrixXf& source_d,
+                                            const Eigen::MatrixXf& cad_d) {
+  const Eigen::MatrixXf similarity =
+      UnitColumns(source_d).transpose() * UnitColumns(cad_d);  // N x M cosines
   std::vector<Correspondence> out;
   std::vector<Eigen::Index> best_cad(static_cast<size_t>(similarity.rows()));
   for (Eigen::Index i = 0; i < similarity.rows(); ++i) {
@@ -73,7 +82,8 @@ std::vector<Correspondence> Correspondences(const Eigen::MatrixXf& source_d, con
   return out;
 }
 
-Eigen::Matrix4f Fit(const Points& gathered_source, const Points& gathered_cad, const std::vector<size_t>& chosen) {
+Eigen::Matrix4f Fit(const Points& gathered_source, const Points& gathered_cad,
+                    const std::vector<size_t>& chosen) {
   Points s(3, static_cast<Eigen::Index>(chosen.size())), t(3, s.cols());
   for (size_t k = 0; k < chosen.size(); ++k) {
     s.col(static_cast<Eigen::Index>(k)) = gathered_source.col(static_cast<Eigen::Index>(chosen[k]));
@@ -88,7 +98,8 @@ struct Gathered {
 };
 
 Gathered Gather(const Points& source, const Points& cad, const std::vector<Correspondence>& c) {
-  Gathered g{Points(3, static_cast<Eigen::Index>(c.size())), Points(3, static_cast<Eigen::Index>(c.size()))};
+  Gathered g{Points(3, static_cast<Eigen::Index>(c.size())),
+             Points(3, static_cast<Eigen::Index>(c.size()))};
   for (size_t k = 0; k < c.size(); ++k) {
     g.source.col(static_cast<Eigen::Index>(k)) = source.col(c[k].source);
     g.cad.col(static_cast<Eigen::Index>(k)) = cad.col(c[k].cad);
@@ -98,7 +109,8 @@ Gathered Gather(const Points& source, const Points& cad, const std::vector<Corre
 
 // Squared residual of each correspondence under `transform`.
 Eigen::VectorXf SquaredResiduals(const Gathered& g, const Eigen::Matrix4f& transform) {
-  const Points moved = (transform.topLeftCorner<3, 3>() * g.source).colwise() + transform.topRightCorner<3, 1>();
+  const Points moved =
+      (transform.topLeftCorner<3, 3>() * g.source).colwise() + transform.topRightCorner<3, 1>();
   return (moved - g.cad).colwise().squaredNorm().transpose();
 }
 
@@ -116,14 +128,17 @@ std::vector<size_t> Inliers(const Gathered& g, const Eigen::Matrix4f& transform,
 
 }  // namespace
 
-std::vector<PoseHypothesis> ContextHypotheses(const Points& source, const Eigen::MatrixXf& source_descriptors,
-                                              const Points& cad, const Eigen::MatrixXf& cad_descriptors,
+std::vector<PoseHypothesis> ContextHypotheses(const Points& source,
+                                              const Eigen::MatrixXf& source_descriptors,
+                                              const Points& cad,
+                                              const Eigen::MatrixXf& cad_descriptors,
                                               const ContextHypothesisOptions& options) {
   CheckInputs(source, source_descriptors, "source");
   CheckInputs(cad, cad_descriptors, "CAD");
   if (source_descriptors.rows() != cad_descriptors.rows())
     throw Error(ErrorCode::kInvalidArgument, "context hypotheses: source descriptors have " +
-                                                 std::to_string(source_descriptors.rows()) + " rows, CAD ones " +
+                                                 std::to_string(source_descriptors.rows()) +
+                                                 " rows, CAD ones " +
                                                  std::to_string(cad_descriptors.rows()));
   CheckOptions(options);
   const std::vector<Correspondence> c = Correspondences(source_descriptors, cad_descriptors);
@@ -164,17 +179,21 @@ std::vector<PoseHypothesis> ContextHypotheses(const Points& source, const Eigen:
   std::vector<PoseHypothesis> distinct;
   const auto near_kept = [&](const Eigen::Matrix4f& t) {
     return std::any_of(distinct.begin(), distinct.end(), [&](const PoseHypothesis& d) {
-      const double turn =
-          RotationErrorDeg(d.transform.topLeftCorner<3, 3>().cast<double>(), t.topLeftCorner<3, 3>().cast<double>());
+      const double turn = RotationErrorDeg(d.transform.topLeftCorner<3, 3>().cast<double>(),
+                                           t.topLeftCorner<3, 3>().cast<double>());
       return turn < options.distinct_rotation_deg &&
-             (d.transform.topRightCorner<3, 1>() - t.topRightCorner<3, 1>()).norm() < options.inlier_distance;
+             (d.transform.topRightCorner<3, 1>() - t.topRightCorner<3, 1>()).norm() <
+                 options.inlier_distance;
     });
   };
   for (const size_t k : order) {
     if (static_cast<int>(distinct.size()) == options.max_hypotheses) break;
-    if (near_kept(found[k].transform)) continue;  // the cheap test first: most samples repeat a kept pose
-    const Eigen::Matrix4f refit = Fit(g.source, g.cad, Inliers(g, found[k].transform, options.inlier_distance));
-    if (!near_kept(refit)) distinct.push_back({refit, CountInliers(g, refit, options.inlier_distance)});
+    if (near_kept(found[k].transform))
+      continue;  // the cheap test first: most samples repeat a kept pose
+    const Eigen::Matrix4f refit =
+        Fit(g.source, g.cad, Inliers(g, found[k].transform, options.inlier_distance));
+    if (!near_kept(refit))
+      distinct.push_back({refit, CountInliers(g, refit, options.inlier_distance)});
   }
   std::vector<size_t> ranked(distinct.size());
   for (size_t k = 0; k < ranked.size(); ++k) ranked[k] = k;

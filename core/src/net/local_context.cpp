@@ -67,13 +67,16 @@ Eigen::MatrixXf LocalPairFeatures(const Points& points, int neighbors, float rad
   std::vector<Surface> surfaces(static_cast<size_t>(n));
   ParallelFor(n, threads, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
     for (std::ptrdiff_t c = begin; c < end; ++c) {
-      std::vector<Neighbor> ball = tree.KNearestWithin(points.col(c), kCandidatesPerNeighbor * neighbors, radius);
+      std::vector<Neighbor> ball =
+          tree.KNearestWithin(points.col(c), kCandidatesPerNeighbor * neighbors, radius);
       // The query point is its own nearest neighbour; with duplicates it may sort
       // after one, so put it first explicitly.
-      const auto self = std::find_if(ball.begin(), ball.end(),
-                                     [&](const Neighbor& nb) { return nb.index == c; });
-      if (self == ball.end()) ball.insert(ball.begin(), Neighbor{c, 0.0f});
-      else std::rotate(ball.begin(), self, self + 1);
+      const auto self =
+          std::find_if(ball.begin(), ball.end(), [&](const Neighbor& nb) { return nb.index == c; });
+      if (self == ball.end())
+        ball.insert(ball.begin(), Neighbor{c, 0.0f});
+      else
+        std::rotate(ball.begin(), self, self + 1);
       surfaces[static_cast<size_t>(c)] = FitSurface(points, ball);
       balls[static_cast<size_t>(c)] = std::move(ball);
     }
@@ -89,13 +92,15 @@ Eigen::MatrixXf LocalPairFeatures(const Points& points, int neighbors, float rad
         // Spread over the ball by rank; a small ball repeats its points.
         const Eigen::Index rank =
             count >= neighbors
-                ? (neighbors == 1 ? 0 : (static_cast<Eigen::Index>(i) * (count - 1)) / (neighbors - 1))
+                ? (neighbors == 1 ? 0
+                                  : (static_cast<Eigen::Index>(i) * (count - 1)) / (neighbors - 1))
                 : i % count;
         const Eigen::Index j = ball[static_cast<size_t>(rank)].index;
         const Surface& sj = surfaces[static_cast<size_t>(j)];
         const Eigen::Vector3f d = points.col(j) - points.col(c);
         const float length = d.norm();
-        const Eigen::Vector3f dir = length > 0.0f ? Eigen::Vector3f(d / length) : Eigen::Vector3f::Zero();
+        const Eigen::Vector3f dir =
+            length > 0.0f ? Eigen::Vector3f(d / length) : Eigen::Vector3f::Zero();
         auto f = features.col(c * neighbors + i);
         f(0) = length / radius;
         f(1) = std::abs(sc.normal.dot(dir));

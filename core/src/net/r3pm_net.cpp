@@ -54,7 +54,8 @@ Eigen::MatrixXf R3pmNet::Features(const Points& points, int threads) const {
   PhiScratch scratch;
   PhiFeatures(layers_->phi, points, threads, scratch, features.topRows(phi_dim));
   if (layers_->local.dim() > 0)
-    LocalContextFeatures(layers_->local, points, threads, features.bottomRows(layers_->local.dim()));
+    LocalContextFeatures(layers_->local, points, threads,
+                         features.bottomRows(layers_->local.dim()));
   return features;
 }
 
@@ -68,8 +69,8 @@ CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
     throw Error(ErrorCode::kInvalidArgument,
                 "R3PM-Net: CAD features are " + std::to_string(cad_features.rows()) + " x " +
                     std::to_string(cad_features.cols()) + ", expected " +
-                    std::to_string(phi_dim + local_dim) + " x " +
-                    std::to_string(cad.cols()) + " (Features(cad))");
+                    std::to_string(phi_dim + local_dim) + " x " + std::to_string(cad.cols()) +
+                    " (Features(cad))");
   if (iterations < 1 || iterations > kMaxCoarseIterations)
     throw Error(ErrorCode::kInvalidArgument, "R3PM-Net: iterations must be in 1.." +
                                                  std::to_string(kMaxCoarseIterations) + ", got " +
@@ -78,7 +79,8 @@ CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
   const Eigen::Index n = source.cols(), m = cad.cols();
   auto features = ws.source_features.Shape(phi_dim + local_dim, n);
   // Local context does not depend on the pose: once per call, from the source as given.
-  if (local_dim > 0) LocalContextFeatures(layers_->local, source, threads, features.bottomRows(local_dim));
+  if (local_dim > 0)
+    LocalContextFeatures(layers_->local, source, threads, features.bottomRows(local_dim));
   auto assignment = ws.assignment.Shape(n, m);
   Points& moved = ws.moved_source;
   moved = source;

@@ -10,8 +10,8 @@
 
 #include "r3pm/common/error.h"
 #include "r3pm/common/parallel.h"
-#include "r3pm/geometry/preprocess.h"
 #include "r3pm/geometry/neighbourhood.h"
+#include "r3pm/geometry/preprocess.h"
 #include "r3pm/geometry/sampling.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/net/r3pm_net.h"
@@ -45,8 +45,9 @@ std::optional<LengthUnit> ReadUnitsFile(const std::filesystem::path& dir) {
   std::string line;
   while (std::getline(in, line)) {
     line = line.substr(0, line.find('#'));
-    line.erase(std::remove_if(line.begin(), line.end(), [](unsigned char c) { return std::isspace(c); }),
-               line.end());
+    line.erase(
+        std::remove_if(line.begin(), line.end(), [](unsigned char c) { return std::isspace(c); }),
+        line.end());
     if (line.empty()) continue;
     try {
       return LengthUnitFromString(line);
@@ -54,7 +55,8 @@ std::optional<LengthUnit> ReadUnitsFile(const std::filesystem::path& dir) {
       throw Error(ErrorCode::kInvalidArgument, path.string() + ": " + e.what());
     }
   }
-  throw Error(ErrorCode::kInvalidArgument, path.string() + ": no unit given (expected mm, cm, m or inch)");
+  throw Error(ErrorCode::kInvalidArgument,
+              path.string() + ": no unit given (expected mm, cm, m or inch)");
 }
 
 Points Normalized(const Similarity& normalization, const Points& points) {
@@ -84,7 +86,8 @@ Normals FittedNormals(const KdTree& tree) {
     return normals;
   }
   for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    const Eigen::Matrix3f scatter = NeighbourhoodScatter(points, tree.KNearest(points.col(i), kNeighbours));
+    const Eigen::Matrix3f scatter =
+        NeighbourhoodScatter(points, tree.KNearest(points.col(i), kNeighbours));
     normals.col(i) = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(scatter).eigenvectors().col(0);
   }
   return normals;
@@ -92,17 +95,20 @@ Normals FittedNormals(const KdTree& tree) {
 
 // `from_mesh`: `fine` is a sample of a mesh, with its facets' normals.
 std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const PointCloud& evaluation,
-                                      const PointCloud& network, const PointCloud& fine, bool from_mesh,
-                                      const R3pmNet* net, const CadLibrarySettings& settings) {
+                                      const PointCloud& network, const PointCloud& fine,
+                                      bool from_mesh, const R3pmNet* net,
+                                      const CadLibrarySettings& settings) {
   model->unit = settings.unit;
   model->normalization = UnitSphereNormalization(evaluation.points);
   model->bounding_box_diagonal = BoundingBoxDiagonal(evaluation.points);
   model->evaluation_points = evaluation.points;
   model->evaluation_tree = KdTree(evaluation.points);
-  model->chamfer_points = Subsample(evaluation, settings.evaluation_points, SubsampleMethod::kRandom,
-                                    settings.seed ^ kEvaluationSalt).points;
+  model->chamfer_points = Subsample(evaluation, settings.evaluation_points,
+                                    SubsampleMethod::kRandom, settings.seed ^ kEvaluationSalt)
+                              .points;
   model->network_points = Normalized(model->normalization, network.points);
-  if (net != nullptr) model->network_features = net->Features(model->network_points, settings.threads);
+  if (net != nullptr)
+    model->network_features = net->Features(model->network_points, settings.threads);
   model->fine_points = Normalized(model->normalization, fine.points);
   // Built whatever the default method is: each request may ask for GICP or ICP.
   model->fine_target = FineTarget::Build(model->fine_points, settings.fine);
@@ -112,7 +118,8 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   model->fine_normals = model->fine_normals_oriented ? fine.normals : FittedNormals(fine_tree);
   model->fine_centroid = model->fine_points.rowwise().mean();
   const Points centred = model->fine_points.colwise() - model->fine_centroid;
-  model->principal_axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(centred * centred.transpose()).eigenvectors();
+  model->principal_axes =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(centred * centred.transpose()).eigenvectors();
   // A mesh sample's normals are the facets' own (normalization does not turn
   // them); a cloud's, if it has any, may be anything, so they are fitted.
   model->face_directions = from_mesh && fine.has_normals()
@@ -123,7 +130,8 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
     // the part's radius is below what a scan resolves (the bundled flange needs
     // it on its default sample), so poses that far apart are not told apart.
     constexpr double kTessellationSlack = 0.002;
-    model->symmetry = FindSelfSymmetries(fine.points, {.size_slack = kTessellationSlack, .seed = settings.seed});
+    model->symmetry =
+        FindSelfSymmetries(fine.points, {.size_slack = kTessellationSlack, .seed = settings.seed});
   } catch (const Error&) {
     model->symmetry = {};  // too few or collinear points: not determined, reported as such
   }
@@ -132,7 +140,8 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
 
 void CheckSettings(const CadLibrarySettings& s) {
   if (!(s.evaluation_spacing > 0) || !std::isfinite(s.evaluation_spacing))
-    throw Error(ErrorCode::kInvalidArgument, "CAD library settings: evaluation_spacing must be positive");
+    throw Error(ErrorCode::kInvalidArgument,
+                "CAD library settings: evaluation_spacing must be positive");
   if (s.network_points < 16 || s.fine_points < 16 || s.evaluation_points < 16)
     throw Error(ErrorCode::kInvalidArgument,
                 "CAD library settings: network, fine and evaluation point counts must be >= 16");
@@ -159,7 +168,8 @@ std::shared_ptr<const CadModel> CadLibrary::BuildModel(std::string id, const Poi
                                     seed ^ kEvaluationSalt);
   PointCloud network =
       Subsample(cloud, settings.network_points, SubsampleMethod::kFarthest, seed ^ kNetworkSalt);
-  PointCloud fine = Subsample(cloud, settings.fine_points, SubsampleMethod::kRandom, seed ^ kFineSalt);
+  PointCloud fine =
+      Subsample(cloud, settings.fine_points, SubsampleMethod::kRandom, seed ^ kFineSalt);
   return FinishModel(std::move(model), evaluation, network, fine, false, net, settings);
 }
 
@@ -173,9 +183,11 @@ std::shared_ptr<const CadModel> CadLibrary::BuildModel(std::string id, const Tri
   model->mesh_triangles = mesh.faces.cols();
   const uint64_t seed = settings.seed;
   const double spacing = settings.evaluation_spacing * BoundingBoxDiagonal(mesh.vertices);
-  const auto by_area = static_cast<Eigen::Index>(std::ceil(SurfaceArea(mesh) / (spacing * spacing)));
+  const auto by_area =
+      static_cast<Eigen::Index>(std::ceil(SurfaceArea(mesh) / (spacing * spacing)));
   const Eigen::Index evaluation_n =
-      std::clamp(by_area, settings.evaluation_points, std::max(settings.evaluation_points, settings.max_evaluation_points));
+      std::clamp(by_area, settings.evaluation_points,
+                 std::max(settings.evaluation_points, settings.max_evaluation_points));
   PointCloud evaluation = SampleSurfaceUniform(mesh, evaluation_n, seed ^ kEvaluationSalt);
   PointCloud network = SampleSurfaceEven(mesh, settings.network_points, seed ^ kNetworkSalt);
   PointCloud fine = SampleSurfaceUniform(mesh, settings.fine_points, seed ^ kFineSalt);
@@ -186,7 +198,8 @@ CadLibrary CadLibrary::LoadDirectory(const std::filesystem::path& dir, const R3p
                                      const CadLibrarySettings& settings) {
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec))
-    throw Error(ErrorCode::kNotFound, "CAD directory " + dir.string() + " does not exist or is not a directory");
+    throw Error(ErrorCode::kNotFound,
+                "CAD directory " + dir.string() + " does not exist or is not a directory");
   CadLibrarySettings effective = settings;
   if (auto unit = ReadUnitsFile(dir)) effective.unit = *unit;
 
@@ -236,7 +249,8 @@ CadLibrary CadLibrary::LoadDirectory(const std::filesystem::path& dir, const R3p
   if (library.models_.empty()) {
     std::string reason = files.empty() ? "no CAD files (.stl .obj .off .ply .pcd .xyz .csv .pts)"
                                        : "no file could be loaded";
-    for (const auto& p : library.problems_) reason += "; " + p.file.filename().string() + ": " + p.reason;
+    for (const auto& p : library.problems_)
+      reason += "; " + p.file.filename().string() + ": " + p.reason;
     throw Error(ErrorCode::kNotFound, "CAD directory " + dir.string() + ": " + reason);
   }
   return library;

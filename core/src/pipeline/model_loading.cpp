@@ -1,6 +1,5 @@
 #include "r3pm/pipeline/model_loading.h"
 
-
 namespace r3pm {
 
 LoadedModel LoadModelOrDefault(const std::filesystem::path& path, bool allow_fallback) {

@@ -29,7 +29,8 @@ Eigen::Matrix4d ScaleMatrix(double s) {
 // Products of scales and rotations drift from SO(3) in the last bits; project back
 // so that callers always get an exactly rigid transform.
 Eigen::Matrix4d ProjectToRigid(const Eigen::Matrix4d& m) {
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(m.topLeftCorner<3, 3>(), Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(m.topLeftCorner<3, 3>(),
+                                        Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
   d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
   Eigen::Matrix4d out = m;
@@ -57,11 +58,14 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
                                        const RegistrationOptions& options, NetWorkspace* workspace,
                                        const StageHook& hook) const {
   ValidateOptions(options);
-  if (options.coarse == CoarseMethod::kR3pm && (net_ == nullptr || cad.network_features.size() == 0))
-    throw Error(ErrorCode::kFailedPrecondition,
-                "coarse method r3pm needs a network and CAD features; none loaded for '" + cad.id + "'");
+  if (options.coarse == CoarseMethod::kR3pm &&
+      (net_ == nullptr || cad.network_features.size() == 0))
+    throw Error(
+        ErrorCode::kFailedPrecondition,
+        "coarse method r3pm needs a network and CAD features; none loaded for '" + cad.id + "'");
   if (options.fine.method != FineMethod::kNone && cad.fine_target == nullptr)
-    throw Error(ErrorCode::kFailedPrecondition, "CAD model '" + cad.id + "' has no fine-registration target");
+    throw Error(ErrorCode::kFailedPrecondition,
+                "CAD model '" + cad.id + "' has no fine-registration target");
   // Errors before the door check name the caller's input; after it, the input has
   // passed every check, so an error inside a stage is the service's own defect and
   // is reported as such, not as a bad request in a stage's internal terms.
@@ -93,7 +97,8 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
                       std::to_string(result.points_received) + "); at least " +
                       std::to_string(needed) + " are needed");
     const double s = options.scan_to_cad_scale;
-    const double tau_scan = options.tolerance ? *options.tolerance : 0.01 * cad.bounding_box_diagonal / s;
+    const double tau_scan =
+        options.tolerance ? *options.tolerance : 0.01 * cad.bounding_box_diagonal / s;
     if (!(tau_scan * s <= cad.bounding_box_diagonal))
       throw Error(ErrorCode::kInvalidArgument,
                   "invalid option: tolerance " + std::to_string(tau_scan) +
@@ -102,7 +107,8 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
                       " in scan units): every point would count as an inlier");
     // pre: scan units -> normalized CAD frame, a similarity.
     // (The initial guess maps scan units to the CAD frame in scan units.)
-    Eigen::Matrix4d pre = ScaleMatrix(s) * options.initial_guess.value_or(Eigen::Matrix4d::Identity());
+    Eigen::Matrix4d pre =
+        ScaleMatrix(s) * options.initial_guess.value_or(Eigen::Matrix4d::Identity());
     pre = SimilarityMatrix(cad.normalization) * pre;
     const ScanGeometry geometry = CheckScanGeometry(valid.points, pre, !options.initial_guess);
     past_door = true;
@@ -118,15 +124,19 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
     const Eigen::Matrix3d pre_rotation = pre.topLeftCorner<3, 3>();
     const Eigen::Vector3d pre_translation = pre.topRightCorner<3, 1>();
     for (Eigen::Index i = 0; i < valid.size(); ++i)  // in double: far-out scans keep their shape
-      normalized.points.col(i) = (pre_rotation * valid.points.col(i).cast<double>() + pre_translation).cast<float>();
-    const PointCloud network_source = SubsampleForNetwork(normalized, options.points, options.seed ^ kNetworkSalt);
-    const PointCloud fine_source =
-        Subsample(normalized, options.fine_points, SubsampleMethod::kRandom, options.seed ^ kFineSalt);
+      normalized.points.col(i) =
+          (pre_rotation * valid.points.col(i).cast<double>() + pre_translation).cast<float>();
+    const PointCloud network_source =
+        SubsampleForNetwork(normalized, options.points, options.seed ^ kNetworkSalt);
+    const PointCloud fine_source = Subsample(normalized, options.fine_points,
+                                             SubsampleMethod::kRandom, options.seed ^ kFineSalt);
     const PointCloud verification_source =
-        Subsample(normalized, kVerificationPoints, SubsampleMethod::kRandom, options.seed ^ kVerificationSalt);
-    const PointCloud evaluation_source =
-        Subsample(valid, options.evaluation_points, SubsampleMethod::kRandom, options.seed ^ kEvaluationSalt);
-    result.points_used = options.coarse == CoarseMethod::kR3pm ? network_source.size() : fine_source.size();
+        Subsample(normalized, kVerificationPoints, SubsampleMethod::kRandom,
+                  options.seed ^ kVerificationSalt);
+    const PointCloud evaluation_source = Subsample(
+        valid, options.evaluation_points, SubsampleMethod::kRandom, options.seed ^ kEvaluationSalt);
+    result.points_used =
+        options.coarse == CoarseMethod::kR3pm ? network_source.size() : fine_source.size();
     result.times.preprocess_ms = watch.ElapsedMs();
 
     // 3. Coarse: R3PM-Net, K iterations of match + weighted Kabsch.
@@ -135,8 +145,9 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
     watch.Restart();
     if (options.coarse == CoarseMethod::kR3pm) {
       NetWorkspace local;
-      result.coarse = net_->Register(network_source.points, cad.network_points, cad.network_features,
-                                     options.iterations, workspace ? *workspace : local, options.threads);
+      result.coarse =
+          net_->Register(network_source.points, cad.network_points, cad.network_features,
+                         options.iterations, workspace ? *workspace : local, options.threads);
       estimate = result.coarse.transform;
     }
     result.times.coarse_ms = watch.ElapsedMs();
@@ -145,7 +156,8 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
     // short GICP runs and scored; the best refined fully (hypotheses/search.h).
     enter(Stage::kHypotheses);
     watch.Restart();
-    SearchInput search{.scan = fine_source.points, .verification_scan = verification_source.points, .cad = cad};
+    SearchInput search{
+        .scan = fine_source.points, .verification_scan = verification_source.points, .cad = cad};
     search.estimate = estimate;
     const Eigen::Vector3d sensor = options.sensor_position.value_or(Eigen::Vector3d::Zero());
     search.sensor = TransformPoint(pre, sensor).cast<float>();
@@ -156,9 +168,10 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
     }
     search.seed = options.seed;
     search.deadline = options.deadline;
-    const SearchResult found = SearchHypotheses(search, options.fine, options.hypotheses, [&](SearchPhase phase) {
-      enter(phase == SearchPhase::kProbing ? Stage::kHypotheses : Stage::kFine);
-    });
+    const SearchResult found =
+        SearchHypotheses(search, options.fine, options.hypotheses, [&](SearchPhase phase) {
+          enter(phase == SearchPhase::kProbing ? Stage::kHypotheses : Stage::kFine);
+        });
     result.fine = found.best.fine;
     estimate = result.fine.transform;
     result.verdict = found.verdict;
@@ -176,23 +189,25 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
     // 5. Back to the scan's units: scan -> CAD (CAD units) is N^-1 * estimate * pre;
     // dividing by s expresses the CAD frame in scan units.
     const auto to_scan_frame = [&](const Eigen::Matrix4f& pose) {
-      const Eigen::Matrix4d to_cad = SimilarityMatrix(cad.normalization.Inverse()) * pose.cast<double>() * pre;
+      const Eigen::Matrix4d to_cad =
+          SimilarityMatrix(cad.normalization.Inverse()) * pose.cast<double>() * pre;
       return ProjectToRigid(ScaleMatrix(1.0 / s) * to_cad);
     };
     result.transform = to_scan_frame(estimate);
     if (found.runner_up)
-      result.runner_up = RegistrationResult::Alternative{.transform = to_scan_frame(found.runner_up->fine.transform),
-                                                         .verification = found.runner_up->score,
-                                                         .source = found.runner_up->source};
+      result.runner_up = RegistrationResult::Alternative{
+          .transform = to_scan_frame(found.runner_up->fine.transform),
+          .verification = found.runner_up->score,
+          .source = found.runner_up->source};
 
     // 6. Evaluate in CAD units against the dense CAD cloud; report in scan units.
     enter(Stage::kEvaluate);
     watch.Restart();
     Points aligned = TransformPoints(result.transform, evaluation_source.points);
     aligned *= static_cast<float>(s);
-    AlignmentQuality q = EvaluateAlignment(aligned, cad.evaluation_points, cad.evaluation_tree, tau_scan * s,
-                                           options.threads,
-                                           cad.chamfer_points.cols() > 0 ? &cad.chamfer_points : nullptr);
+    AlignmentQuality q = EvaluateAlignment(
+        aligned, cad.evaluation_points, cad.evaluation_tree, tau_scan * s, options.threads,
+        cad.chamfer_points.cols() > 0 ? &cad.chamfer_points : nullptr);
     q.tau = tau_scan;
     q.chamfer /= s;
     if (q.inlier_rmse) *q.inlier_rmse /= s;
@@ -201,10 +216,12 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
     result.times.total_ms = total.ElapsedMs();
     return result;
   } catch (const Error& e) {
-    if (!past_door || e.code() == ErrorCode::kCancelled || e.code() == ErrorCode::kDeadlineExceeded) throw;
-    throw Error(ErrorCode::kInternal, std::string("the ") + ToString(stage) +
-                                          " stage failed on a scan that passed every input check (" +
-                                          e.what() + "); please report it with the scan");
+    if (!past_door || e.code() == ErrorCode::kCancelled || e.code() == ErrorCode::kDeadlineExceeded)
+      throw;
+    throw Error(ErrorCode::kInternal,
+                std::string("the ") + ToString(stage) +
+                    " stage failed on a scan that passed every input check (" + e.what() +
+                    "); please report it with the scan");
   }
 }
 

@@ -47,7 +47,8 @@ ScanGeometry CheckScanGeometry(const Points& scan, const Eigen::Matrix4d& to_nor
     const Eigen::Vector3d d = scale * (p - mean);
     covariance += d * d.transpose() / n;
     g.farthest_from_centroid = std::max(g.farthest_from_centroid, d.norm());
-    if (!centred) g.farthest_from_cad = std::max(g.farthest_from_cad, (rotation * p + translation).norm());
+    if (!centred)
+      g.farthest_from_cad = std::max(g.farthest_from_cad, (rotation * p + translation).norm());
   }
   const double unit = 1.0 / scale;  // the CAD model's radius in scan units
   if (!(g.farthest_from_centroid <= limits.max_span))

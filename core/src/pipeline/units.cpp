@@ -20,24 +20,34 @@ LengthUnit LengthUnitFromString(const std::string& text) {
 
 const char* ToString(LengthUnit unit) {
   switch (unit) {
-    case LengthUnit::kMillimetre: return "mm";
-    case LengthUnit::kCentimetre: return "cm";
-    case LengthUnit::kMetre: return "m";
-    case LengthUnit::kInch: return "inch";
+    case LengthUnit::kMillimetre:
+      return "mm";
+    case LengthUnit::kCentimetre:
+      return "cm";
+    case LengthUnit::kMetre:
+      return "m";
+    case LengthUnit::kInch:
+      return "inch";
   }
   return "?";
 }
 
 double MetresPerUnit(LengthUnit unit) {
   switch (unit) {
-    case LengthUnit::kMillimetre: return 1e-3;
-    case LengthUnit::kCentimetre: return 1e-2;
-    case LengthUnit::kMetre: return 1.0;
-    case LengthUnit::kInch: return 0.0254;
+    case LengthUnit::kMillimetre:
+      return 1e-3;
+    case LengthUnit::kCentimetre:
+      return 1e-2;
+    case LengthUnit::kMetre:
+      return 1.0;
+    case LengthUnit::kInch:
+      return 0.0254;
   }
   return 1.0;
 }
 
-double UnitScale(LengthUnit from, LengthUnit to) { return MetresPerUnit(from) / MetresPerUnit(to); }
+double UnitScale(LengthUnit from, LengthUnit to) {
+  return MetresPerUnit(from) / MetresPerUnit(to);
+}
 
 }  // namespace r3pm

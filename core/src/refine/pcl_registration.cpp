@@ -192,20 +192,25 @@ namespace {
 
 Eigen::Index MinimumSourcePoints(const FineSettings& settings) {
   switch (settings.method) {
-    case FineMethod::kGicp: return settings.covariance_neighbors;
-    case FineMethod::kIcp: return 3;
-    case FineMethod::kNone: return 1;
+    case FineMethod::kGicp:
+      return settings.covariance_neighbors;
+    case FineMethod::kIcp:
+      return 3;
+    case FineMethod::kNone:
+      return 1;
   }
   return 1;
 }
 
 }  // namespace
 
-std::shared_ptr<const FineSource> FineSource::Build(const Points& source, const FineSettings& settings) {
+std::shared_ptr<const FineSource> FineSource::Build(const Points& source,
+                                                    const FineSettings& settings) {
   SilencePclConsole();
   ValidateSettings(settings, "FineSource::Build");
-  ValidatePoints(source, Eigen::Matrix4f::Identity(), MinimumSourcePoints(settings),
-                 std::string("FineSource::Build: source cloud (") + ToString(settings.method) + ")");
+  ValidatePoints(
+      source, Eigen::Matrix4f::Identity(), MinimumSourcePoints(settings),
+      std::string("FineSource::Build: source cloud (") + ToString(settings.method) + ")");
   auto impl = std::make_unique<Impl>();
   impl->points = source;
   impl->cloud = ToPcl(source);
@@ -227,8 +232,9 @@ namespace {
 
 // Shared by GICP and ICP: wires the cached source and target in, aligns, and reads the result.
 template <typename Registration>
-FineResult Align(Registration& registration, const FineSource::Impl& source, const FineTarget::Impl& target,
-                 const Eigen::Matrix4f& initial, const FineSettings& settings) {
+FineResult Align(Registration& registration, const FineSource::Impl& source,
+                 const FineTarget::Impl& target, const Eigen::Matrix4f& initial,
+                 const FineSettings& settings) {
   registration.setInputSource(source.cloud);
   registration.setSearchMethodSource(source.tree, /*force_no_recompute=*/true);
   registration.setSearchMethodTarget(target.tree, /*force_no_recompute=*/true);
@@ -238,7 +244,8 @@ FineResult Align(Registration& registration, const FineSource::Impl& source, con
   registration.setEuclideanFitnessEpsilon(settings.euclidean_fitness_epsilon);
   if constexpr (!std::is_base_of_v<Gicp, Registration>) {
     // PCL's ICP compares the squared translation change; GICP the change itself.
-    registration.setTransformationEpsilon(settings.transformation_epsilon * settings.transformation_epsilon);
+    registration.setTransformationEpsilon(settings.transformation_epsilon *
+                                          settings.transformation_epsilon);
   } else {
     registration.setTransformationEpsilon(settings.transformation_epsilon);
     registration.setSourceCovariances(source.covariances);  // after setInputSource, which resets
@@ -267,8 +274,8 @@ FineResult Align(Registration& registration, const FineSource::Impl& source, con
 
 }  // namespace
 
-FineResult RefineAlignment(const FineSource& source, const FineTarget& target, const Eigen::Matrix4f& initial,
-                           const FineSettings& settings) {
+FineResult RefineAlignment(const FineSource& source, const FineTarget& target,
+                           const Eigen::Matrix4f& initial, const FineSettings& settings) {
   SilencePclConsole();
   ValidateSettings(settings, "RefineAlignment");
   ValidateRigid(initial);
@@ -284,9 +291,10 @@ FineResult RefineAlignment(const FineSource& source, const FineTarget& target, c
   if (!s.tree || (settings.method == FineMethod::kGicp &&
                   (!s.covariances || s.covariance_neighbors != settings.covariance_neighbors)))
     throw Error(ErrorCode::kInvalidArgument,
-                std::string("RefineAlignment: the prepared source was built for ") + ToString(s.method) + " with " +
-                    std::to_string(s.covariance_neighbors) + " covariance neighbours, not for " +
-                    ToString(settings.method) + " with " + std::to_string(settings.covariance_neighbors));
+                std::string("RefineAlignment: the prepared source was built for ") +
+                    ToString(s.method) + " with " + std::to_string(s.covariance_neighbors) +
+                    " covariance neighbours, not for " + ToString(settings.method) + " with " +
+                    std::to_string(settings.covariance_neighbors));
   if (settings.method == FineMethod::kGicp) {
     CountingRegistration<Gicp> registration;
     return Align(registration, s, target.impl(), initial, settings);
@@ -295,8 +303,8 @@ FineResult RefineAlignment(const FineSource& source, const FineTarget& target, c
   return Align(registration, s, target.impl(), initial, settings);
 }
 
-FineResult RefineAlignment(const Points& source, const FineTarget& target, const Eigen::Matrix4f& initial,
-                           const FineSettings& settings) {
+FineResult RefineAlignment(const Points& source, const FineTarget& target,
+                           const Eigen::Matrix4f& initial, const FineSettings& settings) {
   // Check the cheap arguments before building anything on the source.
   ValidateSettings(settings, "RefineAlignment");
   ValidateRigid(initial);

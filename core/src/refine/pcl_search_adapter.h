@@ -25,7 +25,8 @@ class KdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
 
   // Builds our tree only (not FLANN's): PCL calls this for the source cloud of every
   // request, and once for a CAD model's target.
-  void setInputCloud(const PointCloudConstPtr& cloud, const IndicesConstPtr& indices = IndicesConstPtr()) override {
+  void setInputCloud(const PointCloudConstPtr& cloud,
+                     const IndicesConstPtr& indices = IndicesConstPtr()) override {
     input_ = cloud;
     indices_ = indices;
     const bool subset = indices != nullptr && !indices->empty();
@@ -58,14 +59,16 @@ class KdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
   }
 
   // Neither GICP nor ICP asks for a radius; refuse rather than answer approximately.
-  int radiusSearch(const pcl::PointXYZ&, double, pcl::Indices&, std::vector<float>&, unsigned int) const override {
+  int radiusSearch(const pcl::PointXYZ&, double, pcl::Indices&, std::vector<float>&,
+                   unsigned int) const override {
     throw Error(ErrorCode::kInternal, "KdTreeSearch: radius search is not provided");
   }
 
  private:
   pcl::index_t CloudIndex(Eigen::Index tree_index) const {
     const bool subset = indices_ != nullptr && !indices_->empty();
-    return subset ? (*indices_)[static_cast<size_t>(tree_index)] : static_cast<pcl::index_t>(tree_index);
+    return subset ? (*indices_)[static_cast<size_t>(tree_index)]
+                  : static_cast<pcl::index_t>(tree_index);
   }
 
   r3pm::KdTree tree_points_;

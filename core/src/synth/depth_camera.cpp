@@ -41,7 +41,8 @@ Eigen::Matrix3d RandomRotation(Rng& rng) {
 
 // A unit vector orthogonal to `v`.
 Eigen::Vector3d Orthogonal(const Eigen::Vector3d& v) {
-  const Eigen::Vector3d helper = std::abs(v.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d helper =
+      std::abs(v.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   return v.cross(helper).normalized();
 }
 
@@ -57,7 +58,8 @@ void Append(TriangleMesh& scene, const TriangleMesh& mesh, const Eigen::Matrix3d
   scene.vertices.conservativeResize(3, v0 + mesh.vertices.cols());
   scene.faces.conservativeResize(3, f0 + mesh.faces.cols());
   for (Eigen::Index i = 0; i < mesh.vertices.cols(); ++i)
-    scene.vertices.col(v0 + i) = (rotation * mesh.vertices.col(i).cast<double>() + translation).cast<float>();
+    scene.vertices.col(v0 + i) =
+        (rotation * mesh.vertices.col(i).cast<double>() + translation).cast<float>();
   scene.faces.rightCols(mesh.faces.cols()) = mesh.faces.array() + static_cast<int>(v0);
 }
 
@@ -72,7 +74,8 @@ TriangleMesh Plane(const Eigen::Vector3d& centre, const Eigen::Vector3d& normal,
   for (int i = 0; i <= kCells; ++i)
     for (int j = 0; j <= kCells; ++j)
       plane.vertices.col(i * (kCells + 1) + j) =
-          (centre + side * ((i / double(kCells) - 0.5) * a + (j / double(kCells) - 0.5) * b)).cast<float>();
+          (centre + side * ((i / double(kCells) - 0.5) * a + (j / double(kCells) - 0.5) * b))
+              .cast<float>();
   plane.faces.resize(3, 2 * kCells * kCells);
   int f = 0;
   for (int i = 0; i < kCells; ++i) {
@@ -86,7 +89,8 @@ TriangleMesh Plane(const Eigen::Vector3d& centre, const Eigen::Vector3d& normal,
 }
 
 // The lowest offset of `mesh` (rotated by `rotation` about the origin) along `up`.
-double LowestAlong(const TriangleMesh& mesh, const Eigen::Matrix3d& rotation, const Eigen::Vector3d& up) {
+double LowestAlong(const TriangleMesh& mesh, const Eigen::Matrix3d& rotation,
+                   const Eigen::Vector3d& up) {
   double lowest = std::numeric_limits<double>::infinity();
   for (Eigen::Index i = 0; i < mesh.vertices.cols(); ++i)
     lowest = std::min(lowest, (rotation * mesh.vertices.col(i).cast<double>()).dot(up));
@@ -126,10 +130,12 @@ std::vector<char> Dilate(const std::vector<char>& mask, int width, int height, i
 // Bilinear interpolation of a (cells + 1)^2 grid of values over the image.
 double Bilinear(const std::vector<double>& grid, int cells, double x, double y) {
   const double gx = std::clamp(x, 0.0, 1.0) * cells, gy = std::clamp(y, 0.0, 1.0) * cells;
-  const int i = std::min(static_cast<int>(gx), cells - 1), j = std::min(static_cast<int>(gy), cells - 1);
+  const int i = std::min(static_cast<int>(gx), cells - 1),
+            j = std::min(static_cast<int>(gy), cells - 1);
   const double fx = gx - i, fy = gy - j;
   const auto at = [&](int a, int b) { return grid[size_t(b) * size_t(cells + 1) + size_t(a)]; };
-  return (1 - fy) * ((1 - fx) * at(i, j) + fx * at(i + 1, j)) + fy * ((1 - fx) * at(i, j + 1) + fx * at(i + 1, j + 1));
+  return (1 - fy) * ((1 - fx) * at(i, j) + fx * at(i + 1, j)) +
+         fy * ((1 - fx) * at(i, j + 1) + fx * at(i + 1, j + 1));
 }
 
 }  // namespace
@@ -140,12 +146,15 @@ void ValidateDepthCameraSettings(const DepthCameraSettings& s) {
   if (!(InRange(s.distance_min_m, 0.05, 10.0) && InRange(s.distance_max_m, s.distance_min_m, 10.0)))
     BadSetting("distances must satisfy 0.05 <= distance_min_m <= distance_max_m <= 10 m, got " +
                std::to_string(s.distance_min_m) + " and " + std::to_string(s.distance_max_m));
-  if (!InRange(s.aim_jitter, 0.0, 0.8)) BadSetting("aim_jitter must be in [0, 0.8], got " + std::to_string(s.aim_jitter));
+  if (!InRange(s.aim_jitter, 0.0, 0.8))
+    BadSetting("aim_jitter must be in [0, 0.8], got " + std::to_string(s.aim_jitter));
   if (s.width < 16 || s.width > 4096 || s.height < 16 || s.height > 4096)
-    BadSetting("image size must be in [16, 4096], got " + std::to_string(s.width) + " x " + std::to_string(s.height));
+    BadSetting("image size must be in [16, 4096], got " + std::to_string(s.width) + " x " +
+               std::to_string(s.height));
   if (!(std::isfinite(s.focal_px) && s.focal_px > 0)) BadSetting("focal_px must be finite and > 0");
   const auto share = [](const char* name, double value) {
-    if (!InRange(value, 0.0, 1.0)) BadSetting(std::string(name) + " must be in [0, 1], got " + std::to_string(value));
+    if (!InRange(value, 0.0, 1.0))
+      BadSetting(std::string(name) + " must be in [0, 1], got " + std::to_string(value));
   };
   share("noise_base_m", s.noise_base_m);
   share("noise_quadratic", s.noise_quadratic);
@@ -155,14 +164,16 @@ void ValidateDepthCameraSettings(const DepthCameraSettings& s) {
     BadSetting("distortion_cells must be in [1, 64], got " + std::to_string(s.distortion_cells));
   if (!(s.max_incidence_deg > 0 && s.max_incidence_deg <= 90))
     BadSetting("max_incidence_deg must be in (0, 90], got " + std::to_string(s.max_incidence_deg));
-  if (!(std::isfinite(s.discontinuity_m) && s.discontinuity_m > 0)) BadSetting("discontinuity_m must be > 0");
+  if (!(std::isfinite(s.discontinuity_m) && s.discontinuity_m > 0))
+    BadSetting("discontinuity_m must be > 0");
   share("edge_dropout", s.edge_dropout);
   share("flying_pixels", s.flying_pixels);
   share("random_dropout", s.random_dropout);
   if (s.hole_patches < 0 || s.hole_patches > 64) BadSetting("hole_patches must be in [0, 64]");
   if (!InRange(s.hole_radius_px, 2.0, 1024.0)) BadSetting("hole_radius_px must be in [2, 1024]");
   if (!InRange(s.table_extent, 0.5, 20.0)) BadSetting("table_extent must be in [0.5, 20] radii");
-  if (s.roi_margin_px < -1 || s.roi_margin_px > 512) BadSetting("roi_margin_px must be in [-1, 512]");
+  if (s.roi_margin_px < -1 || s.roi_margin_px > 512)
+    BadSetting("roi_margin_px must be in [-1, 512]");
 }
 
 DepthFrame SimulateDepthFrame(const TriangleMesh& part, const DepthCameraSettings& s, uint64_t seed,
@@ -203,8 +214,8 @@ DepthFrame SimulateDepthFrame(const TriangleMesh& part, const DepthCameraSetting
     table_up = RandomUnitVector(rng);
     if (table_up.dot(direction) > 0.3) break;
   }
-  const double table_height = LowestAlong(part, Eigen::Matrix3d::Identity(), table_up) -
-                              extent.centre.dot(table_up);
+  const double table_height =
+      LowestAlong(part, Eigen::Matrix3d::Identity(), table_up) - extent.centre.dot(table_up);
   const Eigen::Vector3d table_centre = extent.centre + table_height * table_up;
   if (s.table)
     Append(scene.mesh, Plane(table_centre, table_up, 2.0 * s.table_extent * extent.radius),
@@ -226,20 +237,24 @@ DepthFrame SimulateDepthFrame(const TriangleMesh& part, const DepthCameraSetting
   const int width = render.width, height = render.height;
   const size_t pixels = render.depth.size();
   std::vector<char> on_part(pixels, 0);
-  for (size_t p = 0; p < pixels; ++p) on_part[p] = render.face[p] >= 0 && render.face[p] < scene.part_faces;
+  for (size_t p = 0; p < pixels; ++p)
+    on_part[p] = render.face[p] >= 0 && render.face[p] < scene.part_faces;
   frame.part_pixels = std::count(on_part.begin(), on_part.end(), 1);
   if (frame.part_pixels == 0)
-    throw Error(ErrorCode::kFailedPrecondition,
-                "SimulateDepthFrame: the part covers no pixel (too small or too far for the camera)");
-  const std::vector<char> roi = s.roi_margin_px < 0 ? std::vector<char>(pixels, 1)
-                                                    : Dilate(on_part, width, height, s.roi_margin_px);
+    throw Error(
+        ErrorCode::kFailedPrecondition,
+        "SimulateDepthFrame: the part covers no pixel (too small or too far for the camera)");
+  const std::vector<char> roi = s.roi_margin_px < 0
+                                    ? std::vector<char>(pixels, 1)
+                                    : Dilate(on_part, width, height, s.roi_margin_px);
 
   // Depth in metres per pixel; NaN: no return.
   std::vector<double> z(pixels, std::numeric_limits<double>::quiet_NaN());
   for (size_t p = 0; p < pixels; ++p) {
     if (render.face[p] < 0) continue;
     const int row = static_cast<int>(p / size_t(width)), col = static_cast<int>(p % size_t(width));
-    if (SeenAtGrazingAngle(scene.mesh, render.face[p], PixelRay(view, col + 0.5, row + 0.5), s.max_incidence_deg))
+    if (SeenAtGrazingAngle(scene.mesh, render.face[p], PixelRay(view, col + 0.5, row + 0.5),
+                           s.max_incidence_deg))
       continue;
     z[p] = render.depth[p] * s.mesh_unit_m;
   }
@@ -251,12 +266,14 @@ DepthFrame SimulateDepthFrame(const TriangleMesh& part, const DepthCameraSetting
       if (std::isnan(z[p]) || !roi[p]) continue;
       double far = z[p];
       bool edge = false;
-      for (const auto& [dr, dc] : {std::pair{-1, 0}, std::pair{1, 0}, std::pair{0, -1}, std::pair{0, 1}}) {
+      for (const auto& [dr, dc] :
+           {std::pair{-1, 0}, std::pair{1, 0}, std::pair{0, -1}, std::pair{0, 1}}) {
         const int r = row + dr, c = col + dc;
         if (r < 0 || c < 0 || r >= height || c >= width) continue;
-        const double other = render.face[size_t(r) * size_t(width) + size_t(c)] < 0
-                                 ? std::numeric_limits<double>::infinity()
-                                 : render.depth[size_t(r) * size_t(width) + size_t(c)] * s.mesh_unit_m;
+        const double other =
+            render.face[size_t(r) * size_t(width) + size_t(c)] < 0
+                ? std::numeric_limits<double>::infinity()
+                : render.depth[size_t(r) * size_t(width) + size_t(c)] * s.mesh_unit_m;
         if (std::abs(other - z[p]) > s.discontinuity_m) {
           edge = true;
           if (std::isfinite(other)) far = std::max(far, other);
@@ -277,9 +294,11 @@ DepthFrame SimulateDepthFrame(const TriangleMesh& part, const DepthCameraSetting
   for (size_t p = 0; p < pixels; ++p)
     if (on_part[p]) part_index.push_back(p);
   for (int64_t k = 0; k < patches; ++k) {
-    const size_t centre = part_index[size_t(rng.UniformInt(0, static_cast<int64_t>(part_index.size()) - 1))];
+    const size_t centre =
+        part_index[size_t(rng.UniformInt(0, static_cast<int64_t>(part_index.size()) - 1))];
     const double radius = rng.Uniform(2.0, s.hole_radius_px);
-    const int cr = static_cast<int>(centre / size_t(width)), cc = static_cast<int>(centre % size_t(width));
+    const int cr = static_cast<int>(centre / size_t(width)),
+              cc = static_cast<int>(centre % size_t(width));
     const int reach = static_cast<int>(std::ceil(radius));
     for (int r = std::max(0, cr - reach); r <= std::min(height - 1, cr + reach); ++r)
       for (int c = std::max(0, cc - reach); c <= std::min(width - 1, cc + reach); ++c)
@@ -306,11 +325,13 @@ DepthFrame SimulateDepthFrame(const TriangleMesh& part, const DepthCameraSetting
       // renderer's image columns run along `right`, which is -x); the meshes' unit.
       const double zu = depth / s.mesh_unit_m;
       kept.emplace_back(static_cast<float>(-(col + 0.5 - 0.5 * width) * zu / s.focal_px),
-                        static_cast<float>((row + 0.5 - 0.5 * height) * zu / s.focal_px), static_cast<float>(zu));
+                        static_cast<float>((row + 0.5 - 0.5 * height) * zu / s.focal_px),
+                        static_cast<float>(zu));
     }
   }
   frame.cloud.points.resize(3, static_cast<Eigen::Index>(kept.size()));
-  for (size_t i = 0; i < kept.size(); ++i) frame.cloud.points.col(static_cast<Eigen::Index>(i)) = kept[i];
+  for (size_t i = 0; i < kept.size(); ++i)
+    frame.cloud.points.col(static_cast<Eigen::Index>(i)) = kept[i];
 
   Eigen::Matrix3d camera_rotation;
   camera_rotation.row(0) = -right.transpose();

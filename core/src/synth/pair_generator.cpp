@@ -4,8 +4,8 @@
 #include <cmath>
 
 #include "r3pm/common/error.h"
-#include "r3pm/common/rigid.h"
 #include "r3pm/common/random.h"
+#include "r3pm/common/rigid.h"
 #include "r3pm/geometry/sampling.h"
 
 namespace r3pm {
@@ -57,7 +57,8 @@ Eigen::Matrix4d RandomPose(const PairSettings& s, uint64_t seed) {
   Rng rng(seed);
   double angles[3];
   for (double& a : angles)
-    a = s.integer_angles ? static_cast<double>(rng.UniformInt(0, static_cast<int64_t>(std::floor(s.max_rotation_deg))))
+    a = s.integer_angles ? static_cast<double>(rng.UniformInt(
+                               0, static_cast<int64_t>(std::floor(s.max_rotation_deg))))
                          : rng.Uniform(0.0, s.max_rotation_deg);
   Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
   t.topLeftCorner<3, 3>() = EulerRotation(angles[0], angles[1], angles[2]);
@@ -78,11 +79,14 @@ void CheckSettings(const PairSettings& s) {
   require(s.source_points > 0 && s.target_points > 0, "point counts must be positive");
   require(std::isfinite(s.max_rotation_deg) && s.max_rotation_deg >= 0 && s.max_rotation_deg <= 180,
           "max_rotation_deg must be in [0, 180]");
-  require(std::isfinite(s.max_translation) && s.max_translation >= 0, "max_translation must be >= 0");
+  require(std::isfinite(s.max_translation) && s.max_translation >= 0,
+          "max_translation must be >= 0");
   require(s.crop_keep > 0 && s.crop_keep <= 1, "crop_keep must be in (0, 1]");
-  require(std::isfinite(s.noise_sigma) && s.noise_sigma >= 0 && std::isfinite(s.noise_clip) && s.noise_clip >= 0,
+  require(std::isfinite(s.noise_sigma) && s.noise_sigma >= 0 && std::isfinite(s.noise_clip) &&
+              s.noise_clip >= 0,
           "noise sigma and clip must be finite and >= 0");
-  require(s.part_radius_min_m > 0 && s.part_radius_min_m <= s.part_radius_max_m && s.part_radius_max_m <= 10,
+  require(s.part_radius_min_m > 0 && s.part_radius_min_m <= s.part_radius_max_m &&
+              s.part_radius_max_m <= 10,
           "part radii must satisfy 0 < part_radius_min_m <= part_radius_max_m <= 10 m");
 }
 
@@ -90,10 +94,14 @@ void CheckSettings(const PairSettings& s) {
 
 const char* ToString(PairProtocol protocol) {
   switch (protocol) {
-    case PairProtocol::kP1: return "p1";
-    case PairProtocol::kP1Partial: return "p1-partial";
-    case PairProtocol::kP2: return "p2";
-    case PairProtocol::kP4: return "p4";
+    case PairProtocol::kP1:
+      return "p1";
+    case PairProtocol::kP1Partial:
+      return "p1-partial";
+    case PairProtocol::kP2:
+      return "p2";
+    case PairProtocol::kP4:
+      return "p4";
   }
   return "?";
 }
@@ -144,22 +152,27 @@ RegistrationPair MakePair(const PairShape& shape, const PairSettings& s, uint64_
   switch (s.protocol) {
     case PairProtocol::kP1: {
       pair.target = SurfaceOf(shape, s.target_points, Stream(seed, 2));
-      source_frame = s.source_points == s.target_points ? pair.target
-                                                        : SurfaceOf(shape, s.source_points, Stream(seed, 3));
+      source_frame = s.source_points == s.target_points
+                         ? pair.target
+                         : SurfaceOf(shape, s.source_points, Stream(seed, 3));
       break;
     }
     case PairProtocol::kP1Partial: {
       // RPMNet: one base set, each side cropped by its own plane, resampled, jittered.
-      const Eigen::Index base_n = std::max<Eigen::Index>(2048, std::max(s.source_points, s.target_points));
+      const Eigen::Index base_n =
+          std::max<Eigen::Index>(2048, std::max(s.source_points, s.target_points));
       const Points base = SurfaceOf(shape, base_n, Stream(seed, 2));
-      source_frame = Resample(CropSide(base, s.crop_keep, Stream(seed, 3)), s.source_points, Stream(seed, 4));
-      pair.target = Resample(CropSide(base, s.crop_keep, Stream(seed, 5)), s.target_points, Stream(seed, 6));
+      source_frame =
+          Resample(CropSide(base, s.crop_keep, Stream(seed, 3)), s.source_points, Stream(seed, 4));
+      pair.target =
+          Resample(CropSide(base, s.crop_keep, Stream(seed, 5)), s.target_points, Stream(seed, 6));
       AddClippedNoise(source_frame, s.noise_sigma, s.noise_clip, Stream(seed, 7));
       AddClippedNoise(pair.target, s.noise_sigma, s.noise_clip, Stream(seed, 8));
       break;
     }
     case PairProtocol::kP2: {
-      if (!shape.mesh) throw Error(ErrorCode::kInvalidArgument, "protocol p2 needs a mesh to simulate a scan of");
+      if (!shape.mesh)
+        throw Error(ErrorCode::kInvalidArgument, "protocol p2 needs a mesh to simulate a scan of");
       const PointCloud scan = SimulateScan(*shape.mesh, s.scan, Stream(seed, 3));
       source_frame = Resample(scan.points, s.source_points, Stream(seed, 4));
       pair.target = SurfaceOf(shape, s.target_points, Stream(seed, 2));
@@ -167,22 +180,27 @@ RegistrationPair MakePair(const PairShape& shape, const PairSettings& s, uint64_
     }
     case PairProtocol::kP4: {
       // The frame is in the camera's frame: its pose is the camera's, not `pose`.
-      if (!shape.mesh) throw Error(ErrorCode::kInvalidArgument, "protocol p4 needs a mesh to simulate a frame of");
+      if (!shape.mesh)
+        throw Error(ErrorCode::kInvalidArgument, "protocol p4 needs a mesh to simulate a frame of");
       DepthCameraSettings camera = s.depth_camera;
       Rng size(Stream(seed, 9));
-      camera.mesh_unit_m = size.Uniform(s.part_radius_min_m, s.part_radius_max_m);  // the shape's radius is 1
+      camera.mesh_unit_m =
+          size.Uniform(s.part_radius_min_m, s.part_radius_max_m);  // the shape's radius is 1
       const DepthFrame frame = SimulateDepthFrame(*shape.mesh, camera, Stream(seed, 3));
-      pair.source = Resample(frame.cloud.points, std::min(s.source_points, frame.cloud.size()), Stream(seed, 4));
+      pair.source = Resample(frame.cloud.points, std::min(s.source_points, frame.cloud.size()),
+                             Stream(seed, 4));
       pair.target = SurfaceOf(shape, s.target_points, Stream(seed, 2));
       pair.source_to_target = InverseRigid(frame.camera_from_part);
       pair.rotation_deg =
-          Eigen::AngleAxisd(Eigen::Matrix3d(frame.camera_from_part.topLeftCorner<3, 3>())).angle() * 180.0 / kPi;
+          Eigen::AngleAxisd(Eigen::Matrix3d(frame.camera_from_part.topLeftCorner<3, 3>())).angle() *
+          180.0 / kPi;
       return pair;
     }
   }
   pair.source = TransformPoints(pose, source_frame);
   pair.source_to_target = InverseRigid(pose);
-  pair.rotation_deg = Eigen::AngleAxisd(Eigen::Matrix3d(pose.topLeftCorner<3, 3>())).angle() * 180.0 / kPi;
+  pair.rotation_deg =
+      Eigen::AngleAxisd(Eigen::Matrix3d(pose.topLeftCorner<3, 3>())).angle() * 180.0 / kPi;
   return pair;
 }
 

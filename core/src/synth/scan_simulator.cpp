@@ -121,7 +121,8 @@ MeshExtent MeasureMeshExtent(const TriangleMesh& mesh) {
     extent.centre += face_area * (a + b + c) / 3.0;
     area += face_area;
   }
-  if (!(area > 0.0)) throw Error(ErrorCode::kFailedPrecondition, "scan mesh: has zero surface area");
+  if (!(area > 0.0))
+    throw Error(ErrorCode::kFailedPrecondition, "scan mesh: has zero surface area");
   extent.centre /= area;
   for (Eigen::Index f = 0; f < mesh.faces.cols(); ++f)
     for (int k = 0; k < 3; ++k)

@@ -52,8 +52,8 @@ struct Projected {
 
 }  // namespace
 
-DepthRender RenderDepth(const TriangleMesh& mesh, const PinholeView& view, int row_step, int row_offset,
-                        double near_clip) {
+DepthRender RenderDepth(const TriangleMesh& mesh, const PinholeView& view, int row_step,
+                        int row_offset, double near_clip) {
   ValidateScanMesh(mesh);
   const Camera camera = MakeCamera(view);
   if (row_step < 1) Fail("row_step must be >= 1, got " + std::to_string(row_step));
@@ -124,8 +124,9 @@ Eigen::Vector3d PixelRay(const PinholeView& view, double col, double row) {
 bool SeenAtGrazingAngle(const TriangleMesh& mesh, Eigen::Index face, const Eigen::Vector3d& ray,
                         double max_incidence_deg) {
   const Eigen::Vector3d va = mesh.vertices.col(mesh.faces(0, face)).cast<double>();
-  const Eigen::Vector3d normal = (mesh.vertices.col(mesh.faces(1, face)).cast<double>() - va)
-                                     .cross(mesh.vertices.col(mesh.faces(2, face)).cast<double>() - va);
+  const Eigen::Vector3d normal =
+      (mesh.vertices.col(mesh.faces(1, face)).cast<double>() - va)
+          .cross(mesh.vertices.col(mesh.faces(2, face)).cast<double>() - va);
   const double norm = normal.norm() * ray.norm();
   const double min_cos = std::cos(max_incidence_deg * 3.14159265358979323846 / 180.0);
   return norm == 0.0 || std::abs(normal.dot(ray)) < min_cos * norm;

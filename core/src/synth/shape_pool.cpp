@@ -18,7 +18,9 @@ std::string Lowercase(std::string s) {
   return s;
 }
 
-bool IsMeshExtension(const std::string& ext) { return ext == ".stl" || ext == ".obj" || ext == ".off"; }
+bool IsMeshExtension(const std::string& ext) {
+  return ext == ".stl" || ext == ".obj" || ext == ".off";
+}
 bool IsCloudExtension(const std::string& ext) {
   return ext == ".txt" || ext == ".xyz" || ext == ".csv" || ext == ".pts" || ext == ".pcd";
 }
@@ -61,38 +63,47 @@ int ShapePool::AddDirectory(const std::filesystem::path& dir, const std::set<std
     if (!entry.is_regular_file()) continue;
     const std::string ext = Lowercase(entry.path().extension().string());
     const std::string stem = Lowercase(entry.path().stem().string());
-    if (stem == "readme" || stem == "source" || stem == "units" || stem.rfind("license", 0) == 0) continue;
+    if (stem == "readme" || stem == "source" || stem == "units" || stem.rfind("license", 0) == 0)
+      continue;
     if (!IsMeshExtension(ext) && !IsCloudExtension(ext) && ext != ".ply") continue;
-    const std::string category = entry.path().parent_path() == dir ? "" : entry.path().parent_path().filename().string();
+    const std::string category =
+        entry.path().parent_path() == dir ? "" : entry.path().parent_path().filename().string();
     if (exclude.count(category) || (!only.empty() && !only.count(category))) continue;
     files.push_back(entry.path());
   }
   std::sort(files.begin(), files.end());
-  if (limit >= 0 && files.size() > static_cast<size_t>(limit)) files.resize(static_cast<size_t>(limit));
+  if (limit >= 0 && files.size() > static_cast<size_t>(limit))
+    files.resize(static_cast<size_t>(limit));
   std::vector<PoolShape> made(files.size());
-  ParallelFor(static_cast<std::ptrdiff_t>(files.size()), settings_.threads, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
-    for (std::ptrdiff_t i = begin; i < end; ++i) {
-      const auto& file = files[static_cast<size_t>(i)];
-      const std::string name = std::filesystem::relative(file, dir).string();
-      const std::string category = file.parent_path() == dir ? "" : file.parent_path().filename().string();
-      if (HasFaces(file)) {
-        made[static_cast<size_t>(i)] = FromMesh(name, category, ReadMesh(file));
-      } else {
-        PointCloud cloud = ReadPointCloud(file);
-        DropNonFinite(cloud);
-        if (cloud.size() < 16) throw Error(ErrorCode::kInvalidArgument, file.string() + ": fewer than 16 valid points");
-        PoolShape shape;
-        shape.name = name;
-        shape.category = category;
-        shape.surface = UnitSphereNormalization(cloud.points).Apply(cloud.points);
-        made[static_cast<size_t>(i)] = std::move(shape);
-      }
-    }
-  });
+  ParallelFor(static_cast<std::ptrdiff_t>(files.size()), settings_.threads,
+              [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+                for (std::ptrdiff_t i = begin; i < end; ++i) {
+                  const auto& file = files[static_cast<size_t>(i)];
+                  const std::string name = std::filesystem::relative(file, dir).string();
+                  const std::string category =
+                      file.parent_path() == dir ? "" : file.parent_path().filename().string();
+                  if (HasFaces(file)) {
+                    made[static_cast<size_t>(i)] = FromMesh(name, category, ReadMesh(file));
+                  } else {
+                    PointCloud cloud = ReadPointCloud(file);
+                    DropNonFinite(cloud);
+                    if (cloud.size() < 16)
+                      throw Error(ErrorCode::kInvalidArgument,
+                                  file.string() + ": fewer than 16 valid points");
+                    PoolShape shape;
+                    shape.name = name;
+                    shape.category = category;
+                    shape.surface = UnitSphereNormalization(cloud.points).Apply(cloud.points);
+                    made[static_cast<size_t>(i)] = std::move(shape);
+                  }
+                }
+              });
   for (auto& s : made) shapes_.push_back(std::move(s));
   return static_cast<int>(files.size());
 }
 
-void ShapePool::Add(PoolShape shape) { shapes_.push_back(std::move(shape)); }
+void ShapePool::Add(PoolShape shape) {
+  shapes_.push_back(std::move(shape));
+}
 
 }  // namespace r3pm

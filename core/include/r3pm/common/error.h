@@ -9,10 +9,10 @@
 namespace r3pm {
 
 enum class ErrorCode {
-  kInvalidArgument,  // bad options, bad points, shapes that do not fit
-  kNotFound,         // missing file, unknown CAD id
-  kDataLoss,         // truncated or corrupt file, checksum mismatch
-  kUnsupported,      // a format or variant this build does not read
+  kInvalidArgument,     // bad options, bad points, shapes that do not fit
+  kNotFound,            // missing file, unknown CAD id
+  kDataLoss,            // truncated or corrupt file, checksum mismatch
+  kUnsupported,         // a format or variant this build does not read
   kFailedPrecondition,  // e.g. too few valid points left after filtering
   kCancelled,           // the caller gave up (raised by a StageHook)
   kDeadlineExceeded,    // the caller's deadline passed between stages

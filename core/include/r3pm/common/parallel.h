@@ -14,7 +14,8 @@ namespace r3pm {
 // chunks; the calling thread takes the first chunk. Exceptions propagate.
 template <typename Body>
 void ParallelFor(std::ptrdiff_t n, int threads, Body&& body) {
-  const std::ptrdiff_t chunks = std::clamp<std::ptrdiff_t>(threads, 1, std::max<std::ptrdiff_t>(n, 1));
+  const std::ptrdiff_t chunks =
+      std::clamp<std::ptrdiff_t>(threads, 1, std::max<std::ptrdiff_t>(n, 1));
   if (chunks == 1) {
     body(std::ptrdiff_t{0}, n);
     return;

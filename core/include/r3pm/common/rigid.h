@@ -8,7 +8,8 @@ namespace r3pm {
 
 // R * p + t for every column of p.
 inline Points TransformPoints(const Eigen::Matrix4d& t, const Points& p) {
-  return (t.topLeftCorner<3, 3>().cast<float>() * p).colwise() + t.topRightCorner<3, 1>().cast<float>();
+  return (t.topLeftCorner<3, 3>().cast<float>() * p).colwise() +
+         t.topRightCorner<3, 1>().cast<float>();
 }
 
 // The inverse of a rigid transform: [R^T, -R^T t].

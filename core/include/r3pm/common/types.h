@@ -8,10 +8,10 @@
 
 namespace r3pm {
 
-using Points = Eigen::Matrix3Xf;       // 3 x N, one point per column
-using Normals = Eigen::Matrix3Xf;      // 3 x N unit normals, or empty
-using Faces = Eigen::Matrix3Xi;        // 3 x F vertex indices, counter-clockwise seen from outside
-using Rigid = Eigen::Isometry3d;       // transforms are kept in double; clouds are float
+using Points = Eigen::Matrix3Xf;   // 3 x N, one point per column
+using Normals = Eigen::Matrix3Xf;  // 3 x N unit normals, or empty
+using Faces = Eigen::Matrix3Xi;    // 3 x F vertex indices, counter-clockwise seen from outside
+using Rigid = Eigen::Isometry3d;   // transforms are kept in double; clouds are float
 
 struct PointCloud {
   Points points;
@@ -34,9 +34,7 @@ struct Similarity {
   Eigen::Vector3f translation = Eigen::Vector3f::Zero();
 
   Eigen::Vector3f Apply(const Eigen::Vector3f& x) const { return scale * x + translation; }
-  Points Apply(const Points& x) const {
-    return (scale * x).colwise() + translation;
-  }
+  Points Apply(const Points& x) const { return (scale * x).colwise() + translation; }
   Similarity Inverse() const { return {1.0f / scale, -translation / scale}; }
 };
 

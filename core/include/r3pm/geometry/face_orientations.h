@@ -55,15 +55,16 @@ struct FaceDirection {
 // first, from normals fitted to each point's neighbours (a scan). Fewer than
 // `neighbours` points, or none on a plane, give none. Throws kInvalidArgument
 // on a non-finite coordinate or options out of range.
-std::vector<FaceDirection> DominantFaceDirections(const Points& points, const FaceDirectionOptions& options = {});
+std::vector<FaceDirection> DominantFaceDirections(const Points& points,
+                                                  const FaceDirectionOptions& options = {});
 
 // The same from each point's own unit normal (a sample of a CAD mesh, whose
 // facet normals are exact: a narrow face, such as a plate's edge, that a
 // fitted normal would straddle, still counts). `neighbours` and
 // `max_surface_variation` are not used. Throws kInvalidArgument on a normal
 // that is not unit or options out of range.
-std::vector<FaceDirection> DominantFaceDirectionsOfNormals(const Normals& normals,
-                                                           const FaceDirectionOptions& options = {});
+std::vector<FaceDirection> DominantFaceDirectionsOfNormals(
+    const Normals& normals, const FaceDirectionOptions& options = {});
 
 struct FaceOrientationOptions {
   // A pair of source directions matches a pair of target directions when the
@@ -74,8 +75,8 @@ struct FaceOrientationOptions {
   // When no pair matches: turns sampled about each matched single direction.
   // In [1, 360].
   int axis_steps = 18;
-  double distinct_deg = 5.0;   // hypotheses within this of an earlier one are dropped; [0, 180]
-  int max_hypotheses = 128;    // >= 1
+  double distinct_deg = 5.0;  // hypotheses within this of an earlier one are dropped; [0, 180]
+  int max_hypotheses = 128;   // >= 1
 };
 
 // Rotations R (source -> target) with R * source direction = +-target

@@ -61,8 +61,8 @@ class KdTree {
   void CheckQuery(const Eigen::Vector3f& query) const;
   // The depth-first descent all searches share (defined in kdtree.cpp).
   template <typename Leaf, typename VisitFar>
-  void Descend(int32_t node_index, float cell_distance, std::array<float, 3>& offset, const Eigen::Vector3f& query,
-               Leaf& leaf, VisitFar& visit_far) const;
+  void Descend(int32_t node_index, float cell_distance, std::array<float, 3>& offset,
+               const Eigen::Vector3f& query, Leaf& leaf, VisitFar& visit_far) const;
 
   Points points_;
   std::vector<Eigen::Index> order_;  // point indices, permuted into leaf buckets

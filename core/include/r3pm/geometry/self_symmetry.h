@@ -14,9 +14,10 @@
 // Candidates come from the principal axes of the sample's second moments, which
 // any self-map must preserve: half turns about each principal axis, and, about an
 // axis whose two perpendicular moments are equal, the turns of an n-fold axis
-// (n <= 36) and the half turns about axes perpendicular to it (dihedral groups). Parts whose three moments are equal (cube-like) have no defined
-// principal axes; for them only the symmetries about the computed axes are found,
-// so the answer errs towards too few symmetries, never towards too many.
+// (n <= 36) and the half turns about axes perpendicular to it (dihedral groups). Parts whose three
+// moments are equal (cube-like) have no defined principal axes; for them only the symmetries about
+// the computed axes are found, so the answer errs towards too few symmetries, never towards too
+// many.
 
 #include <Eigen/Core>
 #include <optional>

@@ -16,9 +16,9 @@
 namespace r3pm {
 
 struct TranslationVoteOptions {
-  double cell = 0.04;            // edge of a vote cell (the clouds' units)
-  int max_peaks = 8;             // translations returned
-  int min_separation = 3;        // between two peaks, in cells (Chebyshev; >= 3)
+  double cell = 0.04;             // edge of a vote cell (the clouds' units)
+  int max_peaks = 8;              // translations returned
+  int min_separation = 3;         // between two peaks, in cells (Chebyshev; >= 3)
   Eigen::Index max_source = 256;  // points used of each cloud (evenly strided)
   Eigen::Index max_target = 1024;
   Eigen::Index max_cells = 1 << 22;  // the cell grows until the grid fits

@@ -36,8 +36,8 @@ struct SearchInput {
   const CadModel& cad;
   Eigen::Matrix4f estimate = Eigen::Matrix4f::Identity();  // the coarse stage's
   std::optional<Eigen::Vector3f> sensor{};  // normalized scan frame; none: no visibility term
-  double tau = 0;                   // the requested tolerance, normalized units
-  const Points* network_source = nullptr;        // for descriptor consensus (may be null)
+  double tau = 0;                           // the requested tolerance, normalized units
+  const Points* network_source = nullptr;   // for descriptor consensus (may be null)
   const Eigen::MatrixXf* source_context = nullptr;
   uint64_t seed = 0;
   std::optional<std::chrono::steady_clock::time_point> deadline{};  // caps the budget
@@ -59,11 +59,11 @@ struct SearchResult {
   Candidate best;
   std::optional<Candidate> runner_up;  // the best placement that differs from the winner's
   Verdict verdict;
-  std::vector<SourceRecord> sources;   // in the order they ran
-  int hypotheses = 0;                  // starts probed in all
-  bool budget_spent = false;           // probing ended by the budget (or deadline), not by the verdict
-  double tau = 0;                      // the verification's tolerance, normalized units
-  ScanNoise noise;                     // normalized units
+  std::vector<SourceRecord> sources;  // in the order they ran
+  int hypotheses = 0;                 // starts probed in all
+  bool budget_spent = false;  // probing ended by the budget (or deadline), not by the verdict
+  double tau = 0;             // the verification's tolerance, normalized units
+  ScanNoise noise;            // normalized units
   double probe_ms = 0, refine_ms = 0;
 };
 
@@ -72,14 +72,15 @@ enum class SearchPhase { kProbing, kRefining };
 // Poses with the same placement of the part: they differ by one of its
 // verified self-symmetries, within rotation_deg and `translation`
 // (normalized units).
-bool SamePlacement(const Eigen::Matrix4f& a, const Eigen::Matrix4f& b, const CadModel& cad, double rotation_deg,
-                   double translation);
+bool SamePlacement(const Eigen::Matrix4f& a, const Eigen::Matrix4f& b, const CadModel& cad,
+                   double rotation_deg, double translation);
 
 // `fine`: the fine stage's settings (method none: probes keep their starts).
 // `still_wanted` (may be empty) is called before every GICP run and may throw
 // to abandon the request. Throws r3pm::Error (kInvalidArgument) on invalid
 // settings or fewer points than the fine method needs.
-SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine, const HypothesisSettings& settings,
+SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine,
+                              const HypothesisSettings& settings,
                               const std::function<void(SearchPhase)>& still_wanted = {});
 
 }  // namespace r3pm

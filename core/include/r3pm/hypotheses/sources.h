@@ -18,11 +18,11 @@ struct CadModel;
 
 // Poses map the normalized scan frame into the CAD model's normalized frame.
 struct HypothesisContext {
-  const Points& scan;       // the scan's fine-stage points, normalized scan frame
+  const Points& scan;  // the scan's fine-stage points, normalized scan frame
   const CadModel& cad;
   Eigen::Matrix4f estimate = Eigen::Matrix4f::Identity();  // the coarse stage's
   Eigen::Matrix4f best = Eigen::Matrix4f::Identity();      // the best-scoring pose so far
-  float step = 0.1f;        // the fine stage's correspondence distance: its basin
+  float step = 0.1f;  // the fine stage's correspondence distance: its basin
   // The network's view for descriptor consensus: its source points and their
   // local-context rows; empty without the context variant.
   const Points* network_source = nullptr;

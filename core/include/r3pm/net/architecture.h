@@ -37,8 +37,8 @@ struct Architecture {
   // (net/local_context.h), max-pooled over the neighbours and appended to phi's
   // descriptor. Widths start at kLocalPairInputs; ReLU after every layer.
   std::vector<int> local_widths;
-  int local_neighbors = 16;    // neighbours sampled per point
-  double local_radius = 0.2;   // neighbourhood radius, unit-sphere units
+  int local_neighbors = 16;   // neighbours sampled per point
+  double local_radius = 0.2;  // neighbourhood radius, unit-sphere units
 
   bool has_local_context() const { return !local_widths.empty(); }
   int phi_dim() const { return phi_widths.back(); }

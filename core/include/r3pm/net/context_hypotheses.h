@@ -17,12 +17,13 @@
 namespace r3pm {
 
 struct ContextHypothesisOptions {
-  int iterations = 20000;          // 3-point samples drawn
-  float inlier_distance = 0.1f;    // normalized units: a correspondence agrees within this
-  float edge_similarity = 0.85f;   // sample kept when every edge ratio is within [s, 1/s]
-  float min_edge = 0.1f;           // normalized units: shorter sample edges are ill-conditioned
-  int max_hypotheses = 4;          // distinct poses returned
-  float distinct_rotation_deg = 15.0f;  // closer hypotheses (and translation below inlier_distance) merge
+  int iterations = 20000;         // 3-point samples drawn
+  float inlier_distance = 0.1f;   // normalized units: a correspondence agrees within this
+  float edge_similarity = 0.85f;  // sample kept when every edge ratio is within [s, 1/s]
+  float min_edge = 0.1f;          // normalized units: shorter sample edges are ill-conditioned
+  int max_hypotheses = 4;         // distinct poses returned
+  float distinct_rotation_deg =
+      15.0f;  // closer hypotheses (and translation below inlier_distance) merge
   uint64_t seed = 0;
 };
 
@@ -36,8 +37,10 @@ struct PoseHypothesis {
 // length); correspondences are each point's nearest descriptor on the other side.
 // Empty when no sample survives pre-rejection. Throws kInvalidArgument on
 // mismatched sizes, non-finite input, fewer than 3 points or options out of range.
-std::vector<PoseHypothesis> ContextHypotheses(const Points& source, const Eigen::MatrixXf& source_descriptors,
-                                              const Points& cad, const Eigen::MatrixXf& cad_descriptors,
+std::vector<PoseHypothesis> ContextHypotheses(const Points& source,
+                                              const Eigen::MatrixXf& source_descriptors,
+                                              const Points& cad,
+                                              const Eigen::MatrixXf& cad_descriptors,
                                               const ContextHypothesisOptions& options = {});
 
 }  // namespace r3pm

@@ -22,8 +22,8 @@ namespace r3pm {
 class R3pmNet;
 
 struct CadLibrarySettings {
-  Eigen::Index network_points = 512;      // M: CAD points the network matches against
-  Eigen::Index fine_points = 4096;        // GICP target points
+  Eigen::Index network_points = 512;  // M: CAD points the network matches against
+  Eigen::Index fine_points = 4096;    // GICP target points
   // Dense cloud for fitness / RMSE / Chamfer. Distances to a sampled surface are
   // inflated by the sampling gaps, so meshes are sampled at a spacing of
   // evaluation_spacing x the bounding-box diagonal (half the default tolerance),
@@ -31,27 +31,27 @@ struct CadLibrarySettings {
   Eigen::Index evaluation_points = 8192;
   double evaluation_spacing = 0.005;
   Eigen::Index max_evaluation_points = 262144;
-  uint64_t seed = 0;                      // surface sampling seed
+  uint64_t seed = 0;                          // surface sampling seed
   LengthUnit unit = LengthUnit::kMillimetre;  // unit of the CAD files (overridden by a manifest)
-  FineSettings fine;                      // covariance neighbours for the GICP targets
-  int threads = 1;                        // threads used while loading
+  FineSettings fine;                          // covariance neighbours for the GICP targets
+  int threads = 1;                            // threads used while loading
 };
 
 struct CadModel {
-  std::string id;                  // file stem
-  std::filesystem::path source;    // file it came from ("" when added in code)
+  std::string id;                // file stem
+  std::filesystem::path source;  // file it came from ("" when added in code)
   LengthUnit unit = LengthUnit::kMillimetre;
-  Similarity normalization;        // CAD units -> unit sphere around the centroid
-  float bounding_box_diagonal = 0; // CAD units
-  Eigen::Index mesh_triangles = 0; // 0 for CAD models given as clouds
+  Similarity normalization;         // CAD units -> unit sphere around the centroid
+  float bounding_box_diagonal = 0;  // CAD units
+  Eigen::Index mesh_triangles = 0;  // 0 for CAD models given as clouds
 
-  Points evaluation_points;        // CAD units
-  KdTree evaluation_tree;          // on evaluation_points
-  Points chamfer_points;           // CAD units: evaluation_points thinned to settings.evaluation_points
-  Points network_points;           // normalized
+  Points evaluation_points;  // CAD units
+  KdTree evaluation_tree;    // on evaluation_points
+  Points chamfer_points;     // CAD units: evaluation_points thinned to settings.evaluation_points
+  Points network_points;     // normalized
   Eigen::MatrixXf network_features;  // D x M, phi(network_points); empty without a network
-  Points fine_points;              // normalized; also the verification's sample of the whole surface
-  float fine_spacing = 0;          // normalized: median distance between neighbours of fine_points
+  Points fine_points;      // normalized; also the verification's sample of the whole surface
+  float fine_spacing = 0;  // normalized: median distance between neighbours of fine_points
   // Unit normals of fine_points: the mesh's facet normals (pointing out), or
   // fitted to 16 neighbours for a cloud (sign arbitrary: fine_normals_oriented false).
   Normals fine_normals;
@@ -81,8 +81,7 @@ class CadLibrary {
   // Samples a mesh (or takes a cloud) and caches everything a request needs.
   // `net` may be null (then only coarse = none works). Throws on empty input.
   static std::shared_ptr<const CadModel> BuildModel(std::string id, const PointCloud& surface,
-                                                    Eigen::Index mesh_triangles,
-                                                    const R3pmNet* net,
+                                                    Eigen::Index mesh_triangles, const R3pmNet* net,
                                                     const CadLibrarySettings& settings);
   static std::shared_ptr<const CadModel> BuildModel(std::string id, const TriangleMesh& mesh,
                                                     const R3pmNet* net,

@@ -1,8 +1,8 @@
 #pragma once
 // The registration pipeline of docs/ARCHITECTURE.md §2, steps 2-6: preprocess
 // the scan, coarse alignment with R3PM-Net, hypotheses -> verification with
-// GICP, back to the scan's units, quality figures and the verdict. Thread-safe and stateless per call: one Registrar
-// serves every worker of a server.
+// GICP, back to the scan's units, quality figures and the verdict. Thread-safe and stateless per
+// call: one Registrar serves every worker of a server.
 
 #include <chrono>
 #include <functional>
@@ -30,14 +30,14 @@ CoarseMethod CoarseMethodFromString(const std::string& text);  // "r3pm" | "none
 // sends nothing.
 struct RegistrationOptions {
   CoarseMethod coarse = CoarseMethod::kR3pm;
-  int iterations = 5;                  // K coarse iterations (1..50); 3+ are needed, 5 is the paper's
-  Eigen::Index points = 512;           // N source points for the network (16..8192)
-  Eigen::Index fine_points = 1024;     // source points for GICP
+  int iterations = 5;               // K coarse iterations (1..50); 3+ are needed, 5 is the paper's
+  Eigen::Index points = 512;        // N source points for the network (16..8192)
+  Eigen::Index fine_points = 1024;  // source points for GICP
   Eigen::Index evaluation_points = 8192;  // scan points scored by the quality figures
-  FineSettings fine;                   // method gicp|icp|none and its settings (normalized units)
-  HypothesisSettings hypotheses;       // step 4: pose sources, budget, verdict thresholds
-  std::optional<double> tolerance;     // tau in scan units; default 1 % of the CAD bbox diagonal
-  uint64_t seed = 0;                   // subsampling seed: same seed + input -> same result
+  FineSettings fine;                // method gicp|icp|none and its settings (normalized units)
+  HypothesisSettings hypotheses;    // step 4: pose sources, budget, verdict thresholds
+  std::optional<double> tolerance;  // tau in scan units; default 1 % of the CAD bbox diagonal
+  uint64_t seed = 0;                // subsampling seed: same seed + input -> same result
   // Factor converting scan coordinates into CAD units (1 = same unit).
   double scan_to_cad_scale = 1.0;
   // An initial scan -> CAD pose in scan units (e.g. the fixture's nominal pose).
@@ -48,7 +48,7 @@ struct RegistrationOptions {
   std::optional<Eigen::Vector3d> sensor_position;
   // When the answer is no longer wanted: caps the hypotheses' budget.
   std::optional<std::chrono::steady_clock::time_point> deadline;
-  int threads = 1;                     // explicit thread budget of this call
+  int threads = 1;  // explicit thread budget of this call
 };
 
 // Throws r3pm::Error (kInvalidArgument) naming the first option out of range.
@@ -64,21 +64,22 @@ using StageHook = std::function<void(Stage)>;
 
 struct StageTimes {
   // hypotheses: proposing and probing starts; fine: the finalists' full refinement and score.
-  double preprocess_ms = 0, coarse_ms = 0, hypotheses_ms = 0, fine_ms = 0, evaluate_ms = 0, total_ms = 0;
+  double preprocess_ms = 0, coarse_ms = 0, hypotheses_ms = 0, fine_ms = 0, evaluate_ms = 0,
+         total_ms = 0;
 };
 
 struct RegistrationResult {
   std::string cad_id;
   Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // scan -> CAD frame, in scan units
-  AlignmentQuality quality;            // distances in scan units
+  AlignmentQuality quality;                                 // distances in scan units
   Eigen::Index points_received = 0;
   Eigen::Index non_finite_dropped = 0;
-  Eigen::Index points_used = 0;        // points that entered the network (or GICP with coarse none)
+  Eigen::Index points_used = 0;  // points that entered the network (or GICP with coarse none)
   StageTimes times;
-  CoarseResult coarse;                 // diagnostics, normalized units
-  FineResult fine;                     // diagnostics, normalized units
-  Verdict verdict;                     // aligned, ambiguous or rejected, with score and margin
-  VerificationScore verification;      // the winner's score and its two sides
+  CoarseResult coarse;             // diagnostics, normalized units
+  FineResult fine;                 // diagnostics, normalized units
+  Verdict verdict;                 // aligned, ambiguous or rejected, with score and margin
+  VerificationScore verification;  // the winner's score and its two sides
   // Ambiguous or not, the best pose of a different placement, when one was found.
   struct Alternative {
     Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // scan -> CAD frame, in scan units
@@ -113,8 +114,7 @@ class Registrar {
   // Registers `scan` (any units; non-finite points are dropped and counted) to `cad`.
   // `workspace` holds reusable scratch memory (one per worker); may be null.
   RegistrationResult Register(const PointCloud& scan, const CadModel& cad,
-                              const RegistrationOptions& options,
-                              NetWorkspace* workspace = nullptr,
+                              const RegistrationOptions& options, NetWorkspace* workspace = nullptr,
                               const StageHook& hook = {}) const;
 
   const R3pmNet* net() const { return net_.get(); }

@@ -19,10 +19,10 @@ struct ScanGeometry {
 };
 
 struct ScanGeometryLimits {
-  double max_span = 1e3;        // no point further than this many CAD radii from the scan's centroid
-  double max_offset = 1e3;      // nor, under an initial guess, from the CAD model
-  double min_spread = 1e-3;     // largest principal spread, in CAD radii
-  double min_flatness = 1e-3;   // second principal spread over the largest: a line has none
+  double max_span = 1e3;       // no point further than this many CAD radii from the scan's centroid
+  double max_offset = 1e3;     // nor, under an initial guess, from the CAD model
+  double min_spread = 1e-3;    // largest principal spread, in CAD radii
+  double min_flatness = 1e-3;  // second principal spread over the largest: a line has none
   double max_origin_ratio = 1e5;  // coordinates over spread: float's 24 bits keep the shape
 };
 

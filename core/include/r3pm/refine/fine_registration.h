@@ -27,7 +27,7 @@ struct FineSettings {
   double transformation_epsilon = 1e-4;
   // ICP only (PCL's GICP ignores it): stop when the mean squared error changes less.
   double euclidean_fitness_epsilon = 1e-8;
-  int covariance_neighbors = 20;   // GICP: neighbours per local covariance (PCL's default)
+  int covariance_neighbors = 20;  // GICP: neighbours per local covariance (PCL's default)
   // GICP: converged when no rotation-matrix entry changes by more than this (~0.03 deg).
   double rotation_epsilon = 5e-4;
 };
@@ -59,7 +59,8 @@ class FineSource {
   // settings.covariance_neighbors. Throws r3pm::Error (kInvalidArgument) on
   // invalid settings, non-finite points, or fewer than the method needs
   // (covariance_neighbors for GICP, 3 for ICP).
-  static std::shared_ptr<const FineSource> Build(const Points& source, const FineSettings& settings);
+  static std::shared_ptr<const FineSource> Build(const Points& source,
+                                                 const FineSettings& settings);
   ~FineSource();
   struct Impl;
   const Impl& impl() const { return *impl_; }

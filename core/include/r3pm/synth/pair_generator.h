@@ -24,15 +24,15 @@ PairProtocol PairProtocolFromString(const std::string& text);  // "p1" | "p1-par
 
 struct PairSettings {
   PairProtocol protocol = PairProtocol::kP1;
-  Eigen::Index source_points = 2000;   // P1: 2000; P1-partial: 1024
+  Eigen::Index source_points = 2000;  // P1: 2000; P1-partial: 1024
   Eigen::Index target_points = 2000;
-  double max_rotation_deg = 45.0;      // each Euler angle (x, y, z) drawn from [0, max]
-  bool integer_angles = true;          // P1 draws integer degrees
-  double max_translation = 0.5;        // each axis uniform in [-max, max] (unit-sphere units)
-  double crop_keep = 0.7;              // P1-partial: fraction kept by the plane crop of each side
-  double noise_sigma = 0.01;           // P1-partial / P2: Gaussian noise per coordinate...
-  double noise_clip = 0.05;            // ...clipped at +-clip
-  ScanSettings scan;                   // P2: the scanner simulator's settings
+  double max_rotation_deg = 45.0;  // each Euler angle (x, y, z) drawn from [0, max]
+  bool integer_angles = true;      // P1 draws integer degrees
+  double max_translation = 0.5;    // each axis uniform in [-max, max] (unit-sphere units)
+  double crop_keep = 0.7;          // P1-partial: fraction kept by the plane crop of each side
+  double noise_sigma = 0.01;       // P1-partial / P2: Gaussian noise per coordinate...
+  double noise_clip = 0.05;        // ...clipped at +-clip
+  ScanSettings scan;               // P2: the scanner simulator's settings
   // P4: the depth camera (its distances in metres); the part's radius in metres is
   // drawn per pair in [part_radius_min_m, part_radius_max_m] (parts of 7-29 cm).
   DepthCameraSettings depth_camera;

@@ -114,8 +114,8 @@ struct DepthRender {
   std::vector<double> depth;
   std::vector<int> face;
 };
-DepthRender RenderDepth(const TriangleMesh& mesh, const PinholeView& view, int row_step, int row_offset,
-                        double near_clip);
+DepthRender RenderDepth(const TriangleMesh& mesh, const PinholeView& view, int row_step,
+                        int row_offset, double near_clip);
 // The (unnormalized) ray through image point (col, row) in pixel units (centres at +0.5).
 Eigen::Vector3d PixelRay(const PinholeView& view, double col, double row);
 // Whether `ray` meets `face` at more than max_incidence_deg from its normal (or the
