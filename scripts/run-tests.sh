@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# Installs the dependencies, builds everything for x86-64-v3 with warnings as
-# errors, compiles the core for two more CPU targets (scripts/check-targets.sh),
-# and runs every test with ctest. This is what CI runs (.ci/run).
+# Installs the dependencies, checks the C++ formatting (scripts/check-format.sh),
+# builds everything for x86-64-v3 with warnings as errors, compiles the core for
+# two more CPU targets (scripts/check-targets.sh), and runs every test with
+# ctest. This is what CI runs (.ci/run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
+scripts/check-format.sh
 jobs=$(nproc)
 cmake --preset ci
 cmake --build --preset ci -j "$jobs"
