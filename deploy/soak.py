@@ -22,6 +22,7 @@ import json
 import math
 import os
 import socket
+import struct
 import subprocess
 import sys
 import threading
@@ -56,12 +57,18 @@ def bad_requests(address, stub_dir, stop, counts):
     sys.path[:0] = [stub_dir, os.path.join(ROOT, "client", "python")]
     import grpc
     import r3pm_client
-    from r3pm.v1 import registration_pb2 as pb
+    pb = r3pm_client.pb
     client = r3pm_client.Client(address, timeout=30)
     scan = r3pm_client.read_points(os.path.join(ROOT, "models", "samples", "angle_bracket_scan.ply"))
+
+    def unchecked(xyz):
+        """Sends points the client itself would refuse (ValueError), for the server to answer."""
+        data = b"".join(struct.pack("<3f", *p) for p in xyz)
+        return client._stub.Register(iter([pb.ScanChunk(header=pb.ScanHeader(cad_id="angle_bracket"),
+                                                        points_xyz=data)]), timeout=30)
     cases = {
-        "empty": lambda: client.register("angle_bracket", [], overload_retries=0),
-        "nan": lambda: client.register("angle_bracket", [(math.nan, 0.0, 0.0)] * 100, overload_retries=0),
+        "empty": lambda: unchecked([]),
+        "nan": lambda: unchecked([(math.nan, 0.0, 0.0)] * 100),
         "huge": lambda: client.register("angle_bracket", [(x * 1e25, y * 1e25, z * 1e25) for x, y, z in scan],
                                         overload_retries=0),
         "one_point": lambda: client.register("angle_bracket", [scan[0]] * 2000, overload_retries=0),

@@ -12,13 +12,20 @@ packages=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   prometheus-cpp-dev
   libssl-dev openssl
-  libgtest-dev libgmock-dev libbenchmark-dev yamllint
+  libgtest-dev libgmock-dev libbenchmark-dev yamllint clang-format-14
   python3 python3-grpcio python3-grpc-tools python3-protobuf
+  python3-numpy python3-venv python3-pip python3-setuptools python3-wheel  # the Python client as a package
 )
 # libtorch is only for r3pm-train; a real BLAS makes it ~30x faster (TOOLCHAIN.md).
 # matplotlib draws the benchmark plots. Server images need neither.
 if [[ "${1:-}" != "--no-trainer" ]]; then
   packages+=(libtorch-dev libopenblas0-openmp python3-matplotlib)
+fi
+# Node.js (18 on Debian 12) runs the Node client's test and deploy/'s schema
+# checks; server images need neither. Only where no node is on PATH: another
+# install (e.g. NodeSource's, which has its own npm) conflicts with Debian's npm.
+if [[ "${1:-}" != "--no-trainer" ]] && ! command -v node >/dev/null; then
+  packages+=(nodejs npm)
 fi
 
 missing=()

@@ -51,6 +51,10 @@ if(R3PM_PYTHON_STUB_DIR)
                    ${R3PM_PYTHON_STUB_DIR} ${R3PM_SOURCE_DIR}/client/python)
   set_tests_properties(client.python_backoff PROPERTIES TIMEOUT 60)
 endif()
+# The clients as users install them, against the real server: the Python package
+# in a fresh venv, the Node.js package from npm.
+include(${CMAKE_CURRENT_SOURCE_DIR}/client/python_package_tests.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/client/node_client_tests.cmake)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt AND TARGET r3pm-server)
   add_subdirectory(server)
 endif()
