@@ -62,7 +62,9 @@ function(r3pm_silence_gcc_avx512_false_positive)
   endif()
 endfunction()
 if(R3PM_SANITIZE)
-  target_compile_options(r3pm_flags INTERFACE -fsanitize=${R3PM_SANITIZE} -fno-omit-frame-pointer)
+  # A finding stops the program (UBSan only reports by default), so tests fail on it.
+  target_compile_options(r3pm_flags INTERFACE -fsanitize=${R3PM_SANITIZE} -fno-sanitize-recover=all
+                                              -fno-omit-frame-pointer)
   target_link_options(r3pm_flags INTERFACE -fsanitize=${R3PM_SANITIZE})
 endif()
 
@@ -103,7 +105,8 @@ if(R3PM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
-if(R3PM_FUZZ)
+# The fuzz targets: libFuzzer executables (fuzz preset), else corpus replays in ctest.
+if(R3PM_FUZZ OR R3PM_BUILD_TESTS)
   add_subdirectory(tests/fuzz)
 endif()
 # cmake --install: bin/, share/r3pm/, the systemd unit; cpack: the Debian package.
