@@ -1,7 +1,9 @@
-# R3PM with three replicas, Prometheus and Grafana (see deploy/README.md).
+# R3PM with three replicas, nginx in front of them, Prometheus and Grafana
+# (see deploy/README.md).
 #   podman build --format docker -t localhost/r3pm:latest .     # or: docker compose build
 #   GRAFANA_ADMIN_PASSWORD=... docker compose -f deploy/compose/compose.yaml up -d
 #   docker compose -f deploy/compose/compose.yaml --profile load run --rm load
+#   r3pm-client --server 127.0.0.1:50050 ...    # through nginx: every call balanced
 # This file uses the runtime's normal per-project network (every replica on its
 # own address, gRPC on 50051 inside); the build machines of the project run
 # containers with host networking only and do not start this stack.
@@ -23,6 +25,9 @@ x-r3pm-server: &r3pm-server
     R3PM_WORKERS: ${R3PM_WORKERS:-2}
     R3PM_SHUTDOWN_GRACE: "10"
     R3PM_LOG_FORMAT: json
+    # Behind nginx every client's calls come from nginx's one address: the
+    # per-address bound (64 by default) is applied by nginx instead.
+    R3PM_MAX_UPLOADS_PER_PEER: "1024"
   # Parts and weights come from the host, read-only: replace them without a rebuild.
   volumes:
     - ${R3PM_PARTS_DIR:-../../models/cad}:/srv/r3pm/cad:ro
@@ -59,6 +64,43 @@ services:
     <<: *r3pm-server
     ports: ["${R3PM_BIND:-127.0.0.1}:50053:50051"]
 
+  # One gRPC endpoint on 50050 that balances every call over the replicas
+  # (L7), for clients that keep a single connection: deploy/nginx/r3pm-grpc.conf.
+  # Its upstream lists r3pm-1..3; a replica added here goes there too
+  # (ctest deploy.nginx checks that both agree).
+  nginx:
+    image: docker.io/library/nginx:1.27
+    volumes:
+      - ../nginx/r3pm-grpc.conf:/etc/nginx/nginx.conf:ro
+    environment:
+      NGINX_ENTRYPOINT_QUIET_LOGS: "1"
+    ports: ["${R3PM_BIND:-127.0.0.1}:50050:50050"]
+    # The image's nginx user; it needs no root to listen on 50050. Writable
+    # only: the pid file (/run) and nginx's temporary directories.
+    user: "101:101"
+    read_only: true
+    tmpfs: [/run, /var/cache/nginx]
+    cap_drop: [ALL]
+    security_opt: ["no-new-privileges:true"]
+    mem_limit: 256m
+    cpus: 1
+    pids_limit: 64
+    # SIGQUIT: nginx stops accepting and lets the calls in flight finish; an
+    # open RegisterStream holds it up to the grace period.
+    stop_signal: SIGQUIT
+    stop_grace_period: 20s
+    restart: unless-stopped
+    healthcheck:
+      test: ["CMD", "curl", "-fsS", "--max-time", "2", "http://127.0.0.1:8081/healthz"]
+      interval: 10s
+      timeout: 5s
+      retries: 3
+    # nginx resolves the replicas' names when it starts.
+    depends_on:
+      r3pm-1: {condition: service_healthy}
+      r3pm-2: {condition: service_healthy}
+      r3pm-3: {condition: service_healthy}
+
   prometheus:
     image: docker.io/prom/prometheus:v2.53.0
     command:
@@ -88,14 +130,16 @@ services:
     restart: unless-stopped
     depends_on: [prometheus]
 
-  # On demand (--profile load): closed-loop load over every replica.
+  # On demand (--profile load): closed-loop load over every replica, balanced
+  # by the client (load's round_robin over the alias); LOAD_SERVER=nginx:50050
+  # sends it through nginx instead.
   load:
     profiles: [load]
     image: ${R3PM_IMAGE:-localhost/r3pm:latest}
     entrypoint: ["r3pm-client"]
     command:
       - --server
-      - dns:///r3pm:50051
+      - ${LOAD_SERVER:-dns:///r3pm:50051}
       - --retries
       - "3"
       - load

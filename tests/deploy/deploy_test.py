@@ -12,13 +12,21 @@ manifests   Kubernetes manifests agree with each other and with the server:
             selectors, ports, probes, env names, grace periods, kustomization.
 schema      deploy/validate.sh (yamllint + kubernetes-models + compose schema);
             exit 77 (skipped) when yamllint, node or the npm packages are missing.
+nginx       deploy/nginx/r3pm-grpc.conf balances exactly the compose replicas on
+            their gRPC port, listens where the compose nginx service publishes,
+            lets a whole scan of the server's default size through, and the
+            service mounts it read-only, waits for healthy replicas and has a
+            writable tmpfs for its pid; `nginx -t` on a loopback copy when nginx
+            is installed.
 No network is used.
 """
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
+import tempfile
 
 import yaml
 
@@ -304,8 +312,120 @@ def case_schema(src):
     check(result.returncode == 0, f"deploy/validate.sh exited {result.returncode}")
 
 
+def nginx_size(value):
+    """Bytes of an nginx size ("64m", "512k", "0" = unlimited -> None)."""
+    m = re.fullmatch(r"(\d+)([kKmMgG]?)", value)
+    check(m, f"r3pm-grpc.conf: size '{value}' not understood")
+    n = int(m.group(1)) * {"": 1, "k": 1 << 10, "m": 1 << 20, "g": 1 << 30}[m.group(2).lower()]
+    return n or None
+
+
+def nginx_blocks(conf, name):
+    """Bodies of the blocks 'name ... { ... }' in conf (braces matched)."""
+    bodies = []
+    for m in re.finditer(rf"^\s*{name}\b[^{{;]*\{{", conf, flags=re.M):
+        depth, i = 1, m.end()
+        while depth and i < len(conf):
+            depth += {"{": 1, "}": -1}.get(conf[i], 0)
+            i += 1
+        bodies.append(conf[m.end():i - 1])
+    return bodies
+
+
+def nginx_locations(server):
+    """{location: body} of a server block."""
+    return dict(re.findall(r"^\s*location\s+([^{]+?)\s*\{([^{}]*)\}", server, flags=re.M))
+
+
+def case_nginx(src):
+    path = "deploy/nginx/r3pm-grpc.conf"
+    conf = read(src, path)
+    conf_code = "\n".join(line.split("#", 1)[0] for line in conf.splitlines())  # without comments
+    upstream = re.search(r"^\s*upstream\s+r3pm\s*\{([^}]*)\}", conf_code, flags=re.M)
+    check(upstream, f"{path}: no 'upstream r3pm' block")
+    servers = re.findall(r"^\s*server\s+(\S+?)(?:\s[^;]*)?;", upstream.group(1), flags=re.M)
+    check(re.search(r"^\s*keepalive\s+\d+;", upstream.group(1), flags=re.M),
+          f"{path}: upstream r3pm keeps no connections (keepalive)")
+    compose = load_compose(src)
+    replicas = compose_replicas(compose)
+    expected = set()
+    for name, svc in replicas.items():
+        address = svc.get("environment", {}).get("R3PM_ADDRESS", "")
+        check(re.fullmatch(r"0\.0\.0\.0:\d+", address),
+              f"compose.yaml: {name} must serve gRPC on 0.0.0.0:<port>, has '{address}'")
+        expected.add(f"{name}:{address.split(':')[1]}")
+    check(len(servers) == len(set(servers)), f"{path}: a replica is listed twice: {servers}")
+    check(set(servers) == expected, f"{path} upstream {sorted(servers)} != compose replicas {sorted(expected)}")
+
+    grpc_servers = [b for b in nginx_blocks(conf_code, "server")
+                    if re.search(r"^\s*listen\s+\S+\s+http2;", b, flags=re.M)]
+    check(len(grpc_servers) == 1, f"{path}: expected one server block with 'listen ... http2'")
+    locations = nginx_locations(grpc_servers[0])
+    passing = {loc: body for loc, body in locations.items() if not loc.startswith("@")}
+    check(passing, f"{path}: no locations")
+    for loc, body in passing.items():
+        check(re.search(r"^\s*grpc_pass\s+grpcs?://r3pm;", body, flags=re.M),
+              f"{path}: location {loc} does not grpc_pass to the upstream r3pm")
+    # One whole scan of the server's default size must pass the Register location.
+    header = read(src, "server/config.h")
+    points = int(re.search(r"max_scan_points = ([\d']+);", header).group(1).replace("'", ""))
+    register = passing.get("/") or ""
+    size = re.search(r"^\s*client_max_body_size\s+(\S+);", register, flags=re.M)
+    check(size, f"{path}: location / has no client_max_body_size")
+    limit = nginx_size(size.group(1))
+    check(limit is None or limit >= points * 12,
+          f"{path}: client_max_body_size {size.group(1)} < a scan of {points} points x 12 bytes")
+    stream = passing.get("= /r3pm.v1.Registration/RegisterStream") or ""
+    size = re.search(r"^\s*client_max_body_size\s+(\S+);", stream, flags=re.M)
+    check(size and nginx_size(size.group(1)) is None,
+          f"{path}: RegisterStream carries any number of scans: client_max_body_size 0 in its location")
+    nxt = re.search(r"^\s*grpc_next_upstream\s+([^;]+);", conf_code, flags=re.M)
+    check(nxt and {"error", "timeout"} <= set(nxt.group(1).split()),
+          f"{path}: grpc_next_upstream must move a call on 'error timeout'")
+
+    listen = re.search(r"^\s*listen\s+(?:\S+:)?(\d+)\s+http2;", grpc_servers[0], flags=re.M)
+    check(listen, f"{path}: no plaintext 'listen PORT http2'")
+    svc = compose["services"].get("nginx")
+    check(svc, "compose.yaml: no nginx service")
+    check(re.search(r"\bnginx\b", str(svc.get("image", ""))), "compose.yaml: nginx service runs no nginx image")
+    published = [str(p).rsplit(":", 1)[-1] for p in svc.get("ports", [])]
+    check(listen.group(1) in published,
+          f"compose.yaml: nginx publishes {published}, the config listens on {listen.group(1)}")
+    check("../nginx/r3pm-grpc.conf:/etc/nginx/nginx.conf:ro" in svc.get("volumes", []),
+          "compose.yaml: nginx must mount ../nginx/r3pm-grpc.conf at /etc/nginx/nginx.conf read-only")
+    check(svc.get("read_only") is True, "compose.yaml: nginx must run with a read-only root")
+    pid = re.search(r"^pid\s+(\S+);", conf_code, flags=re.M)
+    check(pid and os.path.dirname(pid.group(1)) in svc.get("tmpfs", []),
+          f"compose.yaml: nginx's pid directory is not a tmpfs ({svc.get('tmpfs')})")
+    deps = svc.get("depends_on", {})
+    for name in replicas:
+        check(isinstance(deps, dict) and deps.get(name, {}).get("condition") == "service_healthy",
+              f"compose.yaml: nginx must wait for {name} to be healthy (it resolves names at start)")
+
+    nginx = shutil.which("nginx") or ("/usr/sbin/nginx" if os.access("/usr/sbin/nginx", os.X_OK) else None)
+    if not nginx:
+        print("skip nginx -t: nginx is not installed")
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            args = [sys.executable, os.path.join(src, "deploy/nginx/loopback-conf.py"), "--prefix", tmp,
+                    "--listen", "1", "--status-port", "2"]
+            for i in range(len(servers)):
+                args += ["--upstream", f"127.0.0.1:{3 + i}"]
+            rendered = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            check(rendered.returncode == 0, f"loopback-conf.py: {rendered.stderr.strip()}")
+            with open(os.path.join(tmp, "nginx.conf"), "w", encoding="utf-8") as f:
+                f.write(rendered.stdout)
+            result = subprocess.run([nginx, "-t", "-q", "-p", tmp + "/", "-c", os.path.join(tmp, "nginx.conf"),
+                                     "-e", os.path.join(tmp, "error.log")],
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            check(result.returncode == 0, f"nginx -t on a loopback copy of {path}: {result.stdout.strip()}")
+        print("ok   nginx -t (loopback copy)")
+    print(f"ok: nginx balances {sorted(servers)} on :{listen.group(1)}; "
+          f"{len(passing)} locations pass to them; compose service consistent")
+
+
 CASES = {"dashboard": case_dashboard, "prometheus": case_prometheus, "manifests": case_manifests,
-         "schema": case_schema}
+         "schema": case_schema, "nginx": case_nginx}
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[2] not in CASES:
