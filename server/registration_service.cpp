@@ -210,6 +210,16 @@ void RegistrationServiceImpl::CheckHeader(const v1::ScanHeader& header) const {
   if (header.cad_id().empty()) {
     throw RequestError(grpc::StatusCode::INVALID_ARGUMENT, "header.cad_id is empty");
   }
+  // Ids travel in log lines and in error messages (gRPC metadata): they stay short.
+  constexpr size_t kMaxIdLength = 256;
+  for (const auto& [field, value] :
+       {std::pair<const char*, const std::string&>{"cad_id", header.cad_id()},
+        {"request_id", header.request_id()}}) {
+    if (value.size() > kMaxIdLength)
+      throw RequestError(grpc::StatusCode::INVALID_ARGUMENT,
+                         std::string("header.") + field + " has " + std::to_string(value.size()) +
+                             " characters; at most " + std::to_string(kMaxIdLength));
+  }
   const auto loaded = assets();
   const CadModel& cad = loaded->cad_library.Get(header.cad_id());
   OptionsFromHeader(header, cad, DefaultOptions());

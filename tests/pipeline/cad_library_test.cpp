@@ -145,6 +145,29 @@ TEST(CadLibraryTest, UnknownIdNamesIt) {
   }
 }
 
+TEST(CadLibraryTest, UnknownIdMessageStaysShortForALongIdAndALargeLibrary) {
+  testing::TempDir dir;
+  WritePly(dir / "flange.ply", testing::FlangeMesh());
+  CadLibrary library =
+      CadLibrary::LoadDirectory(dir.path(), nullptr, testing::SmallLibrarySettings());
+  const CadModel& flange = library.Get("flange");
+  for (int i = 0; i < 30; ++i) {
+    auto copy = std::make_shared<CadModel>(flange);
+    copy->id = "part_" + std::to_string(100 + i);
+    library.Add(copy);
+  }
+  try {
+    library.Get(std::string(9000, 'x'));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kNotFound);
+    EXPECT_LT(std::string(e.what()).size(), 600u) << e.what();
+    EXPECT_THAT(e.what(), HasSubstr("(9000 characters)"));
+    EXPECT_THAT(e.what(), HasSubstr("and 11 more"));  // 31 loaded, 20 listed
+    EXPECT_THAT(e.what(), HasSubstr("flange"));
+  }
+}
+
 TEST(CadLibraryTest, DuplicateIdsAreReported) {
   testing::TempDir dir;
   WritePly(dir / "flange.ply", testing::FlangeMesh());

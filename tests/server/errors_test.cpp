@@ -66,6 +66,18 @@ TEST_F(RequestErrors, UnknownCadIdIsNotFoundNamingIt) {
                "turbine_blade");
 }
 
+TEST_F(RequestErrors, OverlongIdsAreInvalidArgumentNamingTheField) {
+  ExpectStatus(Register(Header(std::string(9000, 'x')), World().scan.points),
+               grpc::StatusCode::INVALID_ARGUMENT,
+               "header.cad_id has 9000 characters; at most 256");
+  ExpectStatus(Register(Header(World().cad_id, std::string(5000, 'r')), World().scan.points),
+               grpc::StatusCode::INVALID_ARGUMENT, "header.request_id has 5000 characters");
+  // At the limit an unknown id is NOT_FOUND, echoed in part.
+  const grpc::Status status = Register(Header(std::string(256, 'y')), World().scan.points);
+  ExpectStatus(status, grpc::StatusCode::NOT_FOUND, "(256 characters)");
+  EXPECT_LT(status.error_message().size(), 1000u);
+}
+
 TEST_F(RequestErrors, EmptyCadIdIsInvalidArgument) {
   ExpectStatus(Register(Header(""), World().scan.points), grpc::StatusCode::INVALID_ARGUMENT,
                "cad_id");

@@ -270,9 +270,23 @@ const CadModel* CadLibrary::Find(const std::string& id) const {
 
 const CadModel& CadLibrary::Get(const std::string& id) const {
   if (const CadModel* m = Find(id)) return *m;
+  // The message reaches clients in gRPC metadata (8 KiB by default): a long id or
+  // a large library is cut, so the answer stays NOT_FOUND.
+  constexpr size_t kEchoedIdLength = 64, kListedIds = 20;
+  const std::string echoed = id.size() <= kEchoedIdLength
+                                 ? "'" + id + "'"
+                                 : "'" + id.substr(0, kEchoedIdLength) + "...' (" +
+                                       std::to_string(id.size()) + " characters)";
   std::string known;
-  for (const auto& [k, v] : models_) known += (known.empty() ? "" : ", ") + k;
-  throw Error(ErrorCode::kNotFound, "unknown CAD id '" + id + "' (loaded: " + known + ")");
+  size_t listed = 0;
+  for (const auto& [k, v] : models_) {
+    if (listed++ == kListedIds) {
+      known += " and " + std::to_string(models_.size() - kListedIds) + " more";
+      break;
+    }
+    known += (known.empty() ? "" : ", ") + k;
+  }
+  throw Error(ErrorCode::kNotFound, "unknown CAD id " + echoed + " (loaded: " + known + ")");
 }
 
 std::vector<std::string> CadLibrary::ids() const {
