@@ -9,7 +9,10 @@ target_include_directories(r3pm_bench PUBLIC ${CMAKE_SOURCE_DIR})
 target_include_directories(r3pm_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(r3pm_bench PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(r3pm_bench PUBLIC r3pm_core nlohmann_json::nlohmann_json PRIVATE r3pm_flags ${PCL_LIBRARIES})
-set_source_files_properties(fpfh_ransac.cpp PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds;-Wno-maybe-uninitialized")
+set_source_files_properties(fpfh_ransac.cpp PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds;-Wno-maybe-uninitialized"
+                            # PCL's precompiled FPFH (baseline x86-64, 16-byte Eigen alignment)
+                            # would allocate members this TU (AVX, 32 bytes) frees: instantiate here.
+                            COMPILE_DEFINITIONS PCL_NO_PRECOMPILE)
 
 add_executable(r3pm-bench main.cpp)
 target_link_libraries(r3pm-bench PRIVATE r3pm_flags r3pm_bench r3pm_cli_flags CLI11::CLI11)

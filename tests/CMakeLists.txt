@@ -1,6 +1,27 @@
 find_package(GTest CONFIG REQUIRED)
 include(GoogleTest)
 
+# Sanitized builds (asan preset) run the same tests 3-4 times slower: every limit
+# below is scaled by r3pm_scale_test_timeouts() at the end of each test folder.
+function(r3pm_scale_test_timeouts)
+  if(NOT R3PM_SANITIZE)
+    return()
+  endif()
+  get_property(_tests DIRECTORY PROPERTY TESTS)
+  foreach(_t ${_tests})
+    get_test_property(${_t} TIMEOUT _timeout)
+    if(_timeout)
+      math(EXPR _timeout "${_timeout} * 4")
+      set_tests_properties(${_t} PROPERTIES TIMEOUT ${_timeout})
+    endif()
+  endforeach()
+endfunction()
+if(R3PM_SANITIZE)
+  set(R3PM_GTEST_TIMEOUT 1200)
+else()
+  set(R3PM_GTEST_TIMEOUT 300)
+endif()
+
 # One test executable per core area, so each builds and runs on its own.
 function(r3pm_test name folder)
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
@@ -14,7 +35,7 @@ function(r3pm_test name folder)
     R3PM_SOURCE_DIR="${R3PM_SOURCE_DIR}"
     R3PM_DEFAULT_MODEL="${R3PM_DEFAULT_MODEL}"
     R3PM_DEFAULT_CAD_DIR="${R3PM_DEFAULT_CAD_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 300)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT ${R3PM_GTEST_TIMEOUT})
 endfunction()
 
 r3pm_test(test_io io r3pm_io)
@@ -75,3 +96,4 @@ if(TARGET r3pm-micro)
 endif()
 # Deployment files: dashboard vs exported metrics, compose vs Prometheus, manifests.
 include(${CMAKE_CURRENT_SOURCE_DIR}/deploy/deploy_tests.cmake)
+r3pm_scale_test_timeouts()

@@ -88,7 +88,8 @@ start_server() {
   while [[ $1 != -- ]]; do environment+=("$1"); shift; done
   shift
   env ${environment[@]+"${environment[@]}"} "$server" --address 127.0.0.1:0 --metrics-address off \
-    --cad-dir "$cad_dir" --model "$model" --shutdown-grace 1 --log-level info "$@" >"$log" 2>&1 &
+    --cad-dir "$cad_dir" --model "$model" --shutdown-grace 1 --log-level info \
+    --hypothesis-budget-ms 60000 "$@" >"$log" 2>&1 &  # a budget no machine runs out of: results as on any CPU
   local pid=$!
   pids+=("$pid")
   started_port=

@@ -183,7 +183,8 @@ def main():
         server = subprocess.Popen(
             [server_bin, "--address", address, "--metrics-address", "off",
              "--cad-dir", os.path.join(source, "models", "cad"),
-             "--model", os.path.join(source, "models", "r3pm-default.r3w")],
+             "--model", os.path.join(source, "models", "r3pm-default.r3w"),
+             "--hypothesis-budget-ms", "60000"],  # no machine runs out of it: results as on any CPU
             stdout=log, stderr=subprocess.STDOUT, env=env)
     work = tempfile.mkdtemp(prefix="r3pm-pypkg-")  # outside the sources: not on sys.path
     try:

@@ -18,6 +18,7 @@ endif()
 # metadata; the container install of the package is deploy/test-package.sh.
 if(TARGET r3pm-server AND TARGET r3pm-client AND TARGET r3pm)
   add_test(NAME deploy.install_and_package
-           COMMAND ${CMAKE_CURRENT_LIST_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${R3PM_SOURCE_DIR})
+           COMMAND ${CMAKE_CURRENT_LIST_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${R3PM_SOURCE_DIR}
+                   "${R3PM_SANITIZE}")
   set_tests_properties(deploy.install_and_package PROPERTIES TIMEOUT 300 LABELS "deploy")
 endif()

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The install layout and the Debian package from a build tree, no container:
-#   install_test.sh BUILD_DIR SOURCE_DIR
+#   install_test.sh BUILD_DIR SOURCE_DIR [SANITIZED]
 # `cmake --install --component runtime` into a scratch prefix, moved elsewhere
 # after installing: the binaries find their model and CAD library from their own
 # location (no path of the sources or the build inside them), the offline tool
@@ -10,6 +10,7 @@
 set -euo pipefail
 build=$(realpath "$1")
 source=$(realpath "$2")
+sanitized=${3:-}  # non-empty: ASan/UBSan binaries name their sources in reports, by design
 work=$(mktemp -d /tmp/r3pm-install-test.XXXXXX)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "install_test: FAIL: $*" >&2; exit 1; }
@@ -23,7 +24,9 @@ for f in bin/r3pm-server bin/r3pm-client bin/r3pm share/r3pm/models/r3pm-default
 done
 [[ ! -e $prefix/bin/r3pm-bench && ! -e $prefix/bin/r3pm-train ]] || fail "the runtime component has the tools"
 for b in r3pm-server r3pm-client r3pm; do
-  if grep -q -F -e "$source/" -e "$build/" "$prefix/bin/$b"; then fail "bin/$b holds a path of the sources or build"; fi
+  if [[ -z $sanitized ]] && grep -q -F -e "$source/" -e "$build/" "$prefix/bin/$b"; then
+    fail "bin/$b holds a path of the sources or build"
+  fi
 done
 help=$("$prefix/bin/r3pm-server" --help)
 grep -q -F "default $prefix/share/r3pm/models/r3pm-default.r3w" <<<"$help" ||

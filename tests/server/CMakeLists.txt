@@ -45,3 +45,4 @@ target_compile_definitions(test_server PRIVATE
   R3PM_PYTHON_PATH="${R3PM_PYTHON_STUB_DIR}:${CMAKE_SOURCE_DIR}/client/python")
 add_test(NAME test_server COMMAND test_server)
 set_tests_properties(test_server PROPERTIES TIMEOUT 240 LABELS server)
+r3pm_scale_test_timeouts()
