@@ -108,11 +108,13 @@ TEST_F(BundledSampleTest, LocalShiftsLeaveTheWrongFaceOfAPlate) {
 TEST_F(BundledSampleTest, LocalTurnsRecoverAStartOffAboutOneAxis) {
   // Start from the truth turned about a CAD axis through the CAD centroid, by
   // more than GICP's basin: the shifts alone stay stuck, a turned start gets out.
-  // Which of the three turns are stuck and rescued varies with the CPU's floating
+  // Which of the nine turns are stuck and rescued varies with the build's floating
   // point; that the turns rescue one the shifts cannot reach does not.
   const Registrar registrar(net_);
   int stuck = 0, rescued = 0;
-  for (const auto& [axis, degrees] : {std::pair{0, 50.0}, std::pair{1, 50.0}, std::pair{2, 60.0}}) {
+  for (const auto& [axis, degrees] : {std::pair{0, 40.0}, std::pair{0, 50.0}, std::pair{0, 60.0},
+                                      std::pair{1, 40.0}, std::pair{1, 50.0}, std::pair{1, 60.0},
+                                      std::pair{2, 40.0}, std::pair{2, 50.0}, std::pair{2, 60.0}}) {
     const Eigen::Matrix4d start = TurnedTruth(axis, degrees);
     const RegistrationResult shifted =
         registrar.Register(scan_, *cad_, From(start, {HypothesisSource::kLocalShifts}));
