@@ -779,8 +779,10 @@ describe("real server at its in-flight limit", () => {
       assert.equal(error.code, status.RESOURCE_EXHAUSTED, error.message);
       assert.ok(r3pm.retryPushbackMs(error) >= 10, `pushback ${r3pm.retryPushbackMs(error)}`);
     }
+    // Enough retries for the slowest build (sanitizers): the pushback follows the
+    // server's running mean, which starts below what a slow registration takes.
     const retried = await Promise.allSettled(
-      [1, 2, 3].map(() => client.register("angle_bracket", sample, { overloadRetries: 20 })),
+      [1, 2, 3].map(() => client.register("angle_bracket", sample, { overloadRetries: 1000 })),
     );
     for (const o of retried) assert.equal(o.status, "fulfilled", o.reason && o.reason.message);
     retried.forEach((o) => assertSaneResult(o.value, "after back-off"));
