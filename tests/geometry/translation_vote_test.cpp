@@ -7,31 +7,15 @@
 #include <string>
 
 #include "r3pm/common/error.h"
+#include "support/corner_plates.h"
 
 namespace r3pm {
 namespace {
 
-// Three unequal perpendicular plates meeting at a corner (2, 0, 0): a part
-// whose surface pins every translation. `min_x` keeps only the points past it
-// (a partial view), `noise` is the spread of a uniform jitter.
+// The corner part; `min_x` keeps only the points past it (a partial view),
+// `noise` is the spread of a uniform jitter.
 Points Corner(int n, uint64_t seed, float min_x = -1, float noise = 0) {
-  std::mt19937 rng(static_cast<uint32_t>(seed));
-  const auto u = [&] { return static_cast<float>(rng()) / 4294967296.0f; };
-  Points p(3, n);
-  for (int i = 0; i < n;) {
-    Eigen::Vector3f x;
-    const float pick = u() * 3.8f;  // by area: 2, 1.2, 0.6
-    if (pick < 2.0f)
-      x << 2 * u(), u(), 0;
-    else if (pick < 3.2f)
-      x << 2 * u(), 0, 0.6f * u();
-    else
-      x << 2, u(), 0.6f * u();
-    if (x.x() < min_x) continue;
-    x += noise * Eigen::Vector3f(u() - 0.5f, u() - 0.5f, u() - 0.5f);
-    p.col(i++) = x;
-  }
-  return p;
+  return testing::CornerPlates(n, seed, min_x, 3, noise);
 }
 
 TEST(VoteTranslations, FindsTheShiftOfAPartialNoisyView) {
