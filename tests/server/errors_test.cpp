@@ -306,8 +306,11 @@ TEST_F(RequestErrors, OverTheInflightLimitIsResourceExhaustedWithARetryPushback)
       auto stub = NewStub(SharedAddress());
       grpc::ClientContext context;
       v1::ScanHeader header = Header(World().cad_id, "holding-" + std::to_string(i));
-      header.mutable_options()->set_iterations(50);
-      header.mutable_options()->set_points(4096);
+      // A large network pass holds the slot; a short hypotheses budget keeps it to
+      // seconds on a sanitized build too.
+      header.mutable_options()->set_iterations(20);
+      header.mutable_options()->set_points(2048);
+      header.mutable_options()->mutable_hypotheses()->set_budget_ms(200);
       v1::RegistrationResult result;
       return client::RegisterScan(*stub, context, header, World().scan.points, &result);
     }));

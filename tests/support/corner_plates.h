@@ -14,7 +14,8 @@ namespace r3pm::testing {
 
 // `n` points with min_x <= x < max_x (a partial view), each moved by a uniform
 // jitter of spread `noise`.
-inline Points CornerPlates(int n, uint64_t seed, float min_x = -1, float max_x = 3, float noise = 0) {
+inline Points CornerPlates(int n, uint64_t seed, float min_x = -1, float max_x = 3,
+                           float noise = 0) {
   std::mt19937 rng(static_cast<uint32_t>(seed));
   const auto u = [&] { return static_cast<float>(rng()) / 4294967296.0f; };
   Points p(3, n);
