@@ -97,6 +97,8 @@ TEST(Lifecycle, SigtermLetsInFlightRequestsFinishAndExitsZero) {
       v1::ScanHeader header = Header(World().cad_id, "drain-" + std::to_string(i));
       header.mutable_options()->set_iterations(12);
       header.mutable_options()->set_points(1024);
+      // In flight at the signal, and done within the grace on a sanitized build too.
+      header.mutable_options()->mutable_hypotheses()->set_budget_ms(200);
       v1::RegistrationResult result;
       return client::RegisterScan(*stub, context, header, World().scan.points, &result);
     }));
