@@ -15,6 +15,7 @@
 #include "r3pm/io/bundled_data.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/io/transform_io.h"
+#include "r3pm/pipeline/cad_library.h"
 #include "r3pm/pipeline/model_loading.h"
 #include "register_session.h"
 
@@ -80,31 +81,26 @@ void PrintText(const RegistrationResult& r, const std::string& model_version) {
   std::cout << out.str();
 }
 
+// --cad is a file, or the id (file stem) of a model in the CAD folder, as the server names them.
 std::filesystem::path ResolveCadFile(const RegisterArgs& args) {
   const std::filesystem::path given(args.cad);
   std::error_code ec;
   if (std::filesystem::is_regular_file(given, ec)) return given;
   const std::filesystem::path dir =
       args.cad_dir.empty() ? DefaultCadDir() : std::filesystem::path(args.cad_dir);
-  if (!given.has_parent_path() && !given.has_extension()) {
-    for (const char* extension : {".ply", ".stl", ".obj", ".off"}) {
-      const std::filesystem::path candidate = dir / (args.cad + extension);
-      if (std::filesystem::is_regular_file(candidate, ec)) return candidate;
-    }
-  }
-  std::vector<std::string> found;
-  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
-    const std::string extension = entry.path().extension().string();
-    if (extension == ".ply" || extension == ".stl" || extension == ".obj" || extension == ".off")
-      found.push_back(entry.path().stem().string());
-  }
-  std::sort(found.begin(), found.end());
+  std::vector<std::filesystem::path> models;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec))
+    if (entry.is_regular_file() && IsCadFile(entry.path())) models.push_back(entry.path());
+  std::sort(models.begin(), models.end());
+  for (const std::filesystem::path& model : models)
+    if (model.stem() == given) return model;
   std::string ids;
-  for (const std::string& id : found) ids += (ids.empty() ? "" : ", ") + id;
-  throw Error(
-      ErrorCode::kInvalidArgument,
-      "--cad '" + args.cad + "' is neither a file nor a model of the CAD folder " + dir.string() +
-          (ids.empty() ? " (which has no .ply/.stl/.obj/.off files)" : " (its ids: " + ids + ")"));
+  for (const std::filesystem::path& model : models)
+    ids += (ids.empty() ? "" : ", ") + model.stem().string();
+  throw Error(ErrorCode::kInvalidArgument,
+              "--cad '" + args.cad + "' is neither a file nor a model of the CAD folder " +
+                  dir.string() +
+                  (ids.empty() ? " (which has no CAD files)" : " (its ids: " + ids + ")"));
 }
 
 int RunRegister(const RegisterArgs& args, bool model_given) {

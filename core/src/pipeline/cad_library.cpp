@@ -29,14 +29,6 @@ std::string Lowercase(std::string s) {
   return s;
 }
 
-// Files a CAD directory may hold. Plain .txt is left out so that notes and the
-// units file are never mistaken for point clouds.
-bool IsCadFile(const std::filesystem::path& path) {
-  static const std::set<std::string> kExtensions = {".stl", ".obj", ".off", ".ply",
-                                                    ".pcd", ".xyz", ".csv", ".pts"};
-  return kExtensions.count(Lowercase(path.extension().string())) > 0;
-}
-
 // units.txt: one unit word (mm, cm, m, inch); '#' starts a comment.
 std::optional<LengthUnit> ReadUnitsFile(const std::filesystem::path& dir) {
   const auto path = dir / "units.txt";
@@ -148,6 +140,12 @@ void CheckSettings(const CadLibrarySettings& s) {
 }
 
 }  // namespace
+
+bool IsCadFile(const std::filesystem::path& path) {
+  static const std::set<std::string> kExtensions = {".stl", ".obj", ".off", ".ply",
+                                                    ".pcd", ".xyz", ".csv", ".pts"};
+  return kExtensions.count(Lowercase(path.extension().string())) > 0;
+}
 
 std::shared_ptr<const CadModel> CadLibrary::BuildModel(std::string id, const PointCloud& surface,
                                                        Eigen::Index mesh_triangles,

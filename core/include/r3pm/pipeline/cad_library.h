@@ -76,6 +76,11 @@ struct CadLoadProblem {
   std::string reason;
 };
 
+// Files a CAD directory may hold, by extension: meshes (.stl .obj .off .ply) and
+// clouds (.pcd .xyz .csv .pts). Plain .txt is left out so that notes and the units
+// file are never mistaken for point clouds.
+bool IsCadFile(const std::filesystem::path& path);
+
 class CadLibrary {
  public:
   // Samples a mesh (or takes a cloud) and caches everything a request needs.
