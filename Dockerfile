@@ -26,13 +26,15 @@ RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DR3PM_NATIVE=OFF -
     && strip /build/server/r3pm-server /build/client/r3pm-client /build/core/cli/r3pm
 
 # Runtime: the shared libraries the three binaries link (ldd + dpkg -S on a
-# build: gRPC, protobuf, PCL common/search, spdlog/fmt, prometheus-cpp, OpenSSL;
+# build: gRPC, protobuf, PCL common/search, spdlog/fmt, prometheus-cpp, OpenSSL,
+# Embree (inspection), cairo (the CLI's report picture);
 # their own dependencies come along), the binaries, the model and CAD library.
 FROM debian:bookworm-slim
 RUN apt-get update -qq \
     && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
        libgrpc++1.51 libgrpc29 libprotobuf32 libabsl20220623 libssl3 libspdlog1.10 libfmt9 \
        libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libpcl-common1.13 libpcl-search1.13 \
+       libembree3-3 libcairo2 \
        ca-certificates \
     && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb \
     && groupadd --system --gid 10001 r3pm \

@@ -4,7 +4,8 @@
 # The harness as a library, so the tests check the same protocol and scoring code.
 # fpfh_ransac.cpp is its only PCL translation unit.
 find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search registration features sample_consensus)
-add_library(r3pm_bench STATIC protocol_pairs.cpp p3_manifest.cpp methods.cpp fpfh_ransac.cpp scoring.cpp report.cpp)
+add_library(r3pm_bench STATIC protocol_pairs.cpp p3_manifest.cpp methods.cpp fpfh_ransac.cpp scoring.cpp report.cpp
+                       identification.cpp)
 target_include_directories(r3pm_bench PUBLIC ${CMAKE_SOURCE_DIR})
 target_include_directories(r3pm_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(r3pm_bench PRIVATE ${PCL_DEFINITIONS})

@@ -3,6 +3,10 @@
 //   r3pm-bench --protocol p1|p1-partial|p2|p3 --data DIR|MANIFEST|generated[:FIRST[:COUNT]]
 //              [--limit N] [--seeds S] [--methods LIST] [--threads T] [--json FILE] [--markdown
 //              FILE]
+//   r3pm-bench --protocol identification --data models/cad [--library-sizes 10,30,100]
+//              [--queries N] [--unknown-queries M] [--shortlist K] [--identify-budget-ms B]
+//              [--identify-accept-score A] [--library-first-seed S] [--unknown-first-seed S]
+//              [--threads T] [--json FILE] [--markdown FILE]
 // Exit 0 after a complete run, 2 on bad arguments or unreadable data.
 
 #include <CLI/CLI.hpp>
@@ -12,6 +16,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "bench/identification.h"
 #include "bench/methods.h"
 #include "bench/p3_manifest.h"
 #include "bench/report.h"
@@ -118,9 +123,10 @@ int main(int argc, char** argv) {
   app.add_option(
          "--protocol", protocol,
          "p1 | p1-partial | p2 | p3 | p4 (a simulated depth-camera frame at any pose; --rotation "
-         "does not apply)")
+         "does not apply) | identification (which part: depth-camera frames against libraries "
+         "of the bundled parts in --data plus procedural ones)")
       ->required()
-      ->check(CLI::IsMember({"p1", "p1-partial", "p2", "p3", "p4"}));
+      ->check(CLI::IsMember({"p1", "p1-partial", "p2", "p3", "p4", "identification"}));
   app.add_option("--data", data,
                  "Mesh / point-file directory (p1, p1-partial, p2, p4), a P3 manifest, or "
                  "generated[:FIRST[:COUNT]]")
@@ -160,6 +166,38 @@ int main(int argc, char** argv) {
                "p1/p1-partial/p2: do not look for the parts' self-symmetries; success is then "
                "against the generated "
                "pose alone");
+  IdentificationBenchSettings identification;
+  std::string library_sizes = "10,30,100";
+  app.add_option("--library-sizes", library_sizes,
+                 "identification: library sizes, comma-separated (each at least the bundled "
+                 "parts' count)")
+      ->capture_default_str();
+  app.add_option("--queries", identification.queries,
+                 "identification: frames of library parts per library size")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
+  app.add_option("--unknown-queries", identification.unknown_queries,
+                 "identification: frames of parts in no library, per library size")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
+  app.add_option("--shortlist", identification.identification.shortlist,
+                 "identification: candidates registered in full, at most")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  app.add_option("--identify-budget-ms", identification.identification.budget_ms,
+                 "identification: time budget of one identification")
+      ->check(CLI::Range(0.0, 600000.0))
+      ->capture_default_str();
+  app.add_option("--identify-accept-score", identification.identification.accept_score,
+                 "identification: the answer's least verification score")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  app.add_option("--library-first-seed", identification.library_first_seed,
+                 "identification: procedural seed of the library's first extra part")
+      ->capture_default_str();
+  app.add_option("--unknown-first-seed", identification.unknown_first_seed,
+                 "identification: procedural seed of the first part in no library")
+      ->capture_default_str();
   app.add_option("--json", json_path, "Write the JSON report here");
   app.add_option("--markdown", md_path, "Write the Markdown table here");
   app.add_option("--dump", dump_dir,
@@ -187,9 +225,34 @@ int main(int argc, char** argv) {
     settings.r3pm.hypotheses = hypotheses.Resolve();
     ValidateOptions(settings.r3pm);
 
+    const auto start = std::chrono::steady_clock::now();
+    if (protocol == "identification") {
+      identification.bundled_dir = data;
+      identification.library_sizes.clear();
+      for (const std::string& size : SplitList(library_sizes))
+        identification.library_sizes.push_back(std::stoi(size));
+      std::sort(identification.library_sizes.begin(), identification.library_sizes.end());
+      identification.identification.registration = settings.r3pm;
+      identification.build_threads = threads;
+      const IdentificationReport report =
+          RunIdentificationBench(identification, registrar, loaded.net.get());
+      const std::string command = CommandLine(argc, argv);
+      const std::string markdown = ToMarkdown(report, command);
+      std::cout << markdown;
+      if (!json_path.empty()) {
+        std::ofstream out(json_path);
+        out << ToJson(report, command).dump(1) << "\n";
+        if (!out) throw Error(ErrorCode::kInternal, "cannot write " + json_path);
+      }
+      if (!md_path.empty()) {
+        std::ofstream out(md_path);
+        out << markdown;
+        if (!out) throw Error(ErrorCode::kInternal, "cannot write " + md_path);
+      }
+      return 0;
+    }
     std::vector<uint64_t> seed_list;
     for (int s = 1; s <= seeds; ++s) seed_list.push_back(static_cast<uint64_t>(s));
-    const auto start = std::chrono::steady_clock::now();
     const std::vector<BenchPair> pairs = BuildPairs(protocol, data, classes, seed_list, limit,
                                                     rotation, threads, !generated_pose_only);
     std::cerr << "r3pm-bench: " << pairs.size() << " " << protocol << " pairs, methods "

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "bench/bench_pair.h"
-#include "r3pm/pipeline/units.h"
+#include "r3pm/common/units.h"
 
 namespace r3pm::bench {
 

@@ -52,9 +52,15 @@ r3pm_silence_gcc_avx512_false_positive(
 r3pm_core_library(r3pm_hypotheses hypotheses)
 target_link_libraries(r3pm_hypotheses PUBLIC r3pm_common r3pm_geometry r3pm_metrics r3pm_net r3pm_refine)
 
+# Step 7, inspection: deviation to the CAD surface through Embree's BVH (the only
+# library that sees Embree).
+find_package(embree 3 REQUIRED)
+r3pm_core_library(r3pm_inspection inspection)
+target_link_libraries(r3pm_inspection PUBLIC r3pm_common r3pm_geometry PRIVATE embree)
+
 r3pm_core_library(r3pm_pipeline pipeline)
 target_link_libraries(r3pm_pipeline PUBLIC r3pm_common r3pm_io r3pm_geometry r3pm_metrics r3pm_net r3pm_refine
-                                           r3pm_hypotheses)
+                                           r3pm_hypotheses r3pm_inspection)
 
 add_library(r3pm_core INTERFACE)
 target_link_libraries(r3pm_core INTERFACE r3pm_pipeline r3pm_synth)

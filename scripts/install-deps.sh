@@ -11,6 +11,7 @@ packages=(
   libeigen3-dev libpcl-dev libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev zlib1g-dev
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   prometheus-cpp-dev
+  libembree-dev libcairo2-dev  # inspection: distances to the CAD mesh; the report picture
   libssl-dev openssl
   libgtest-dev libgmock-dev libbenchmark-dev yamllint clang-format-14
   python3 python3-grpcio python3-grpc-tools python3-protobuf

@@ -8,8 +8,8 @@
 #include <optional>
 #include <string>
 
+#include "r3pm/common/units.h"
 #include "r3pm/hypotheses/settings.h"
-#include "r3pm/pipeline/units.h"
 
 namespace r3pm::server {
 

@@ -2,9 +2,10 @@
 // Between the wire messages of r3pm.v1 and the core's types: request headers
 // become RegistrationOptions (with every field checked), results become messages.
 
+#include "r3pm/common/units.h"
 #include "r3pm/pipeline/cad_library.h"
+#include "r3pm/pipeline/identification.h"
 #include "r3pm/pipeline/registrar.h"
-#include "r3pm/pipeline/units.h"
 #include "r3pm/v1/registration.pb.h"
 
 namespace r3pm::server {
@@ -26,5 +27,15 @@ RegistrationOptions OptionsFromHeader(const v1::ScanHeader& header, const CadMod
 // scan_index, receive/queue/total times: the service knows those).
 void FillResult(const RegistrationResult& result, LengthUnit scan_unit,
                 v1::RegistrationResult* out);
+
+// IdentifyPart's header: the candidates (checked: known, listed once), the
+// shortlist and budget, and the options every candidate's registration uses.
+// Throws like OptionsFromHeader; NOT_FOUND for an unknown candidate.
+IdentificationOptions IdentificationFromHeader(const v1::ScanHeader& header,
+                                               const CadLibrary& library,
+                                               const RegistrationOptions& defaults);
+
+void FillIdentification(const IdentificationResult& result, LengthUnit scan_unit,
+                        v1::IdentificationResult* out);
 
 }  // namespace r3pm::server

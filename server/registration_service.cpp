@@ -206,23 +206,45 @@ RegistrationOptions RegistrationServiceImpl::DefaultOptions() const {
   return options;
 }
 
-void RegistrationServiceImpl::CheckHeader(const v1::ScanHeader& header) const {
+namespace {
+
+// Ids travel in log lines and in error messages (gRPC metadata): they stay short.
+constexpr size_t kMaxIdLength = 256;
+// More candidates than any library a line runs; the list travels in one header.
+constexpr int kMaxCandidates = 4096;
+
+void CheckIdLength(const std::string& field, const std::string& value) {
+  if (value.size() > kMaxIdLength)
+    throw RequestError(grpc::StatusCode::INVALID_ARGUMENT,
+                       "header." + field + " has " + std::to_string(value.size()) +
+                           " characters; at most " + std::to_string(kMaxIdLength));
+}
+
+}  // namespace
+
+void RegistrationServiceImpl::CheckHeader(const v1::ScanHeader& header,
+                                          const v1::RegistrationResult*) const {
   if (header.cad_id().empty()) {
     throw RequestError(grpc::StatusCode::INVALID_ARGUMENT, "header.cad_id is empty");
   }
-  // Ids travel in log lines and in error messages (gRPC metadata): they stay short.
-  constexpr size_t kMaxIdLength = 256;
-  for (const auto& [field, value] :
-       {std::pair<const char*, const std::string&>{"cad_id", header.cad_id()},
-        {"request_id", header.request_id()}}) {
-    if (value.size() > kMaxIdLength)
-      throw RequestError(grpc::StatusCode::INVALID_ARGUMENT,
-                         std::string("header.") + field + " has " + std::to_string(value.size()) +
-                             " characters; at most " + std::to_string(kMaxIdLength));
-  }
+  CheckIdLength("cad_id", header.cad_id());
+  CheckIdLength("request_id", header.request_id());
   const auto loaded = assets();
   const CadModel& cad = loaded->cad_library.Get(header.cad_id());
   OptionsFromHeader(header, cad, DefaultOptions());
+}
+
+void RegistrationServiceImpl::CheckHeader(const v1::ScanHeader& header,
+                                          const v1::IdentificationResult*) const {
+  CheckIdLength("request_id", header.request_id());
+  if (header.candidate_cad_ids_size() > kMaxCandidates)
+    throw RequestError(grpc::StatusCode::INVALID_ARGUMENT,
+                       "header.candidate_cad_ids has " +
+                           std::to_string(header.candidate_cad_ids_size()) + " entries; at most " +
+                           std::to_string(kMaxCandidates));
+  for (int i = 0; i < header.candidate_cad_ids_size(); ++i)
+    CheckIdLength("candidate_cad_ids[" + std::to_string(i) + "]", header.candidate_cad_ids(i));
+  IdentificationFromHeader(header, assets()->cad_library, DefaultOptions());
 }
 
 grpc::Status RegistrationServiceImpl::Process(ScanJob& job, grpc::CallbackServerContext* context,
@@ -253,23 +275,99 @@ grpc::Status RegistrationServiceImpl::Process(ScanJob& job, grpc::CallbackServer
     times->set_total_ms(MsSince(job.started));
     metrics_.ObserveStage("receive", job.receive_ms);
     metrics_.ObserveStage("queue", queue_ms);
-    metrics_.ObserveStages(result.times);
+    ObserveRegistration(result);
     // A running mean (last ~20 requests) for the retry pushback; lost updates
     // between workers do not matter for an estimate.
     mean_process_ms_.store(0.95 * mean_process_ms_.load() + 0.05 * result.times.total_ms);
-    metrics_.ObserveFitness(result.cad_id, result.quality.fitness);
-    metrics_.ObserveVerdict(ToString(result.verdict.status), ToString(result.record.winner),
-                            result.record.hypotheses);
     return grpc::Status::OK;
   } catch (...) {
     return StatusFromException(std::current_exception());
   }
 }
 
+grpc::Status RegistrationServiceImpl::Process(ScanJob& job, grpc::CallbackServerContext* context,
+                                              NetWorkspace& workspace,
+                                              v1::IdentificationResult* out) {
+  const double queue_ms = MsSince(job.started) - job.receive_ms;
+  try {
+    CheckStillWanted(context, "preprocess");
+    const auto loaded = assets();
+    IdentificationOptions options =
+        IdentificationFromHeader(job.header, loaded->cad_library, DefaultOptions());
+    const auto to_deadline = context->deadline() - std::chrono::system_clock::now();
+    if (to_deadline < std::chrono::hours(1))
+      options.registration.deadline =
+          std::chrono::steady_clock::now() +
+          std::chrono::duration_cast<std::chrono::steady_clock::duration>(to_deadline);
+    const StageHook hook = [context](Stage stage) { CheckStillWanted(context, ToString(stage)); };
+    const IdentificationResult result =
+        Identify(*loaded->registrar, job.cloud, loaded->cad_library, options, &workspace, hook);
+    // A copy: ids() returns a temporary vector, so a reference would dangle.
+    const std::string unit_model =
+        options.candidates.empty() ? loaded->cad_library.ids().front() : options.candidates.front();
+    FillIdentification(result, ScanUnit(job.header, loaded->cad_library.Get(unit_model)), out);
+    out->set_request_id(job.header.request_id());
+    out->set_model_version(loaded->model_version);
+    out->set_points_received(static_cast<uint64_t>(job.cloud.size()));
+    out->set_receive_ms(job.receive_ms);
+    out->set_queue_ms(queue_ms);
+    out->set_total_ms(MsSince(job.started));
+    metrics_.ObserveStage("receive", job.receive_ms);
+    metrics_.ObserveStage("queue", queue_ms);
+    // Stage times only: a wrong candidate's poor fitness and rejection are how
+    // identification works, not the line's registration quality.
+    for (const CandidateResult& candidate : result.candidates)
+      if (candidate.registration) metrics_.ObserveStages(candidate.registration->times);
+    mean_process_ms_.store(0.95 * mean_process_ms_.load() + 0.05 * result.total_ms);
+    return grpc::Status::OK;
+  } catch (...) {
+    return StatusFromException(std::current_exception());
+  }
+}
+
+void RegistrationServiceImpl::ObserveRegistration(const RegistrationResult& result) {
+  metrics_.ObserveStages(result.times);
+  metrics_.ObserveFitness(result.cad_id, result.quality.fitness);
+  metrics_.ObserveVerdict(ToString(result.verdict.status), ToString(result.record.winner),
+                          result.record.hypotheses);
+}
+
 void RegistrationServiceImpl::Record(const char* method, const grpc::Status& status,
                                      const v1::ScanHeader& header, uint64_t points,
                                      double latency_ms, const v1::RegistrationResult* result,
                                      const std::string& peer) {
+  RecordLine(method, status, header, points, latency_ms, peer, [&](RequestLogLine& line) {
+    if (!status.ok() || !result) return;
+    line.fitness = result->fitness();
+    if (result->has_verdict()) {
+      line.verdict = VerdictName(result->verdict().status());
+      line.verdict_score = result->verdict().score();
+      line.winner = SourceName(result->hypotheses().winner());
+    }
+  });
+}
+
+void RegistrationServiceImpl::Record(const char* method, const grpc::Status& status,
+                                     const v1::ScanHeader& header, uint64_t points,
+                                     double latency_ms, const v1::IdentificationResult* result,
+                                     const std::string& peer) {
+  RecordLine(method, status, header, points, latency_ms, peer, [&](RequestLogLine& line) {
+    if (!status.ok() || !result) return;
+    // The line names the part found, and the verdict of its registration.
+    line.cad_id = result->cad_id();
+    line.verdict = result->cad_id().empty() ? "unknown" : "identified";
+    if (result->candidates_size() > 0 &&
+        result->candidates(0).stage() == v1::CANDIDATE_STAGE_REGISTERED) {
+      line.fitness = result->candidates(0).fitness();
+      line.verdict_score = result->candidates(0).score();
+    }
+  });
+}
+
+void RegistrationServiceImpl::RecordLine(const char* method, const grpc::Status& status,
+                                         const v1::ScanHeader& header, uint64_t points,
+                                         double latency_ms, const std::string& peer,
+                                         const std::function<void(RequestLogLine&)>& fill) {
   const char* code = v1::StatusCodeName(status.error_code());
   metrics_.ObserveRequest(method, code, latency_ms / 1e3);
   if (points > 0) metrics_.ObserveScanPoints(points);
@@ -289,20 +387,18 @@ void RegistrationServiceImpl::Record(const char* method, const grpc::Status& sta
   line.status = code;
   line.message = status.error_message();
   line.latency_ms = latency_ms;
-  if (status.ok() && result) {
-    line.fitness = result->fitness();
-    if (result->has_verdict()) {
-      line.verdict = VerdictName(result->verdict().status());
-      line.verdict_score = result->verdict().score();
-      line.winner = SourceName(result->hypotheses().winner());
-    }
-  }
+  fill(line);
   LogRequest(line);
 }
 
 grpc::ServerReadReactor<v1::ScanChunk>* RegistrationServiceImpl::Register(
     grpc::CallbackServerContext* context, v1::RegistrationResult* response) {
   return new RegisterReactor(*this, context, response);
+}
+
+grpc::ServerReadReactor<v1::ScanChunk>* RegistrationServiceImpl::IdentifyPart(
+    grpc::CallbackServerContext* context, v1::IdentificationResult* response) {
+  return new IdentifyReactor(*this, context, response);
 }
 
 grpc::ServerBidiReactor<v1::ScanChunk, v1::RegistrationResult>*
@@ -320,7 +416,7 @@ std::shared_ptr<const ServingAssets> RegistrationServiceImpl::UnaryAssets(
     if (!loaded) status = NotReady();
   }
   // Answers are immediate: the latency recorded is that of the check.
-  Record(method, status, v1::ScanHeader(), 0, 0.0, nullptr, context.peer());
+  RecordLine(method, status, v1::ScanHeader(), 0, 0.0, context.peer(), [](RequestLogLine&) {});
   if (!status.ok()) reactor->Finish(status);
   return loaded;
 }

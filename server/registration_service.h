@@ -9,6 +9,7 @@
 // uploads that stall hold no capacity; the UploadWatchdog ends them.
 
 #include <atomic>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -62,6 +63,8 @@ class RegistrationServiceImpl final : public v1::Registration::CallbackService {
   grpc::ServerUnaryReactor* GetServerInfo(grpc::CallbackServerContext* context,
                                           const v1::GetServerInfoRequest* request,
                                           v1::ServerInfo* response) override;
+  grpc::ServerReadReactor<v1::ScanChunk>* IdentifyPart(grpc::CallbackServerContext* context,
+                                                       v1::IdentificationResult* response) override;
 
   // --- used by the reactors ---
   // OK when the call carries the token (or none is required), else UNAUTHENTICATED,
@@ -93,13 +96,22 @@ class RegistrationServiceImpl final : public v1::Registration::CallbackService {
   // Rejects a header early (unknown cad_id, bad options), before its points arrive.
   // What a request gets where its header sets nothing: the server's configuration.
   RegistrationOptions DefaultOptions() const;
-  void CheckHeader(const v1::ScanHeader& header) const;
-  // Runs the pipeline for `job` on a worker and fills `out`. Never throws.
+  // The second argument picks the call: a registration's header names its
+  // cad_id, an identification's its candidates.
+  void CheckHeader(const v1::ScanHeader& header, const v1::RegistrationResult* = nullptr) const;
+  void CheckHeader(const v1::ScanHeader& header, const v1::IdentificationResult*) const;
+  // Runs the pipeline (or the identification) for `job` on a worker and fills
+  // `out`. Never throws.
   grpc::Status Process(ScanJob& job, grpc::CallbackServerContext* context, NetWorkspace& workspace,
                        v1::RegistrationResult* out);
+  grpc::Status Process(ScanJob& job, grpc::CallbackServerContext* context, NetWorkspace& workspace,
+                       v1::IdentificationResult* out);
   // Metrics and the one log line of a finished request (or stream scan).
   void Record(const char* method, const grpc::Status& status, const v1::ScanHeader& header,
               uint64_t points, double latency_ms, const v1::RegistrationResult* result,
+              const std::string& peer);
+  void Record(const char* method, const grpc::Status& status, const v1::ScanHeader& header,
+              uint64_t points, double latency_ms, const v1::IdentificationResult* result,
               const std::string& peer);
   // Gives a header without request_id one ("r3pm-<pid>-<n>").
   void AssignRequestId(v1::ScanHeader& header);
@@ -107,6 +119,14 @@ class RegistrationServiceImpl final : public v1::Registration::CallbackService {
   void RemoveStream(StreamReactor* stream);
 
  private:
+  // The common part of both Records: metrics, sampling, and the line `fill`
+  // completes with what the answer says (absent for failures).
+  void RecordLine(const char* method, const grpc::Status& status, const v1::ScanHeader& header,
+                  uint64_t points, double latency_ms, const std::string& peer,
+                  const std::function<void(RequestLogLine&)>& fill);
+  // The pipeline's stage times, the fitness and the verdict of one registration.
+  void ObserveRegistration(const RegistrationResult& result);
+
   ServerConfig config_;
   ServiceMetrics& metrics_;
   WorkerPool& pool_;

@@ -33,17 +33,28 @@ bool EndsStream(const grpc::Status& status) {
 
 }  // namespace
 
-// ---------------------------------------------------------------- Register
+// ---------------------------------------------------------------- Register, IdentifyPart
 
-RegisterReactor::RegisterReactor(RegistrationServiceImpl& service,
-                                 grpc::CallbackServerContext* context,
-                                 v1::RegistrationResult* response)
+template <>
+const char* SingleScanReactor<v1::RegistrationResult>::Method() {
+  return "Register";
+}
+
+template <>
+const char* SingleScanReactor<v1::IdentificationResult>::Method() {
+  return "IdentifyPart";
+}
+
+template <typename Response>
+SingleScanReactor<Response>::SingleScanReactor(RegistrationServiceImpl& service,
+                                               grpc::CallbackServerContext* context,
+                                               Response* response)
     : service_(service),
       context_(context),
       response_(response),
       assembler_(service.max_scan_points()) {
   job_.started = std::chrono::steady_clock::now();
-  const grpc::Status admission = service_.Admit(*context_, "Register", &client_);
+  const grpc::Status admission = service_.Admit(*context_, Method(), &client_);
   if (!admission.ok()) {
     Complete(admission);
     return;
@@ -55,7 +66,8 @@ RegisterReactor::RegisterReactor(RegistrationServiceImpl& service,
   StartRead(&chunk_);
 }
 
-void RegisterReactor::OnReadDone(bool ok) {
+template <typename Response>
+void SingleScanReactor<Response>::OnReadDone(bool ok) {
   const auto guard = upload_->Guard();
   if (completed_) return;
   if (!ok) {  // the client half-closed: the scan is complete
@@ -87,13 +99,13 @@ void RegisterReactor::OnReadDone(bool ok) {
   try {
     if (scan_ended_) {
       throw RequestError(grpc::StatusCode::INVALID_ARGUMENT,
-                         "a message followed the one marked end_of_scan: Register takes one "
-                         "scan (use RegisterStream for several)");
+                         std::string("a message followed the one marked end_of_scan: ") + Method() +
+                             " takes one scan (RegisterStream takes several)");
     }
     scan_ended_ = assembler_.Add(chunk_);
     if (assembler_.messages() == 1) {
       service_.AssignRequestId(assembler_.mutable_header());
-      service_.CheckHeader(assembler_.header());
+      service_.CheckHeader(assembler_.header(), response_);
     }
   } catch (...) {
     Complete(StatusFromException(std::current_exception()));
@@ -102,22 +114,27 @@ void RegisterReactor::OnReadDone(bool ok) {
   StartRead(&chunk_);
 }
 
-void RegisterReactor::Complete(const grpc::Status& status) {
+template <typename Response>
+void SingleScanReactor<Response>::Complete(const grpc::Status& status) {
   if (completed_.exchange(true)) return;
   // The slot is free once the answer is decided, not when gRPC later reports the
   // call done: a client that sends its next request at once must find it free.
   if (reserved_) service_.Release();
   const uint64_t points = points_ > 0 ? points_ : assembler_.points_received();
-  service_.Record("Register", status, assembler_.header(), points, MsSince(job_.started),
-                  status.ok() ? response_ : nullptr, context_->peer());
+  service_.Record(Method(), status, assembler_.header(), points, MsSince(job_.started),
+                  status.ok() ? response_ : static_cast<Response*>(nullptr), context_->peer());
   Finish(status);
 }
 
-void RegisterReactor::OnDone() {
+template <typename Response>
+void SingleScanReactor<Response>::OnDone() {
   if (upload_) upload_->Detach();
   if (admitted_) service_.CloseUpload(client_);
   delete this;
 }
+
+template class SingleScanReactor<v1::RegistrationResult>;
+template class SingleScanReactor<v1::IdentificationResult>;
 
 // ---------------------------------------------------------------- RegisterStream
 
@@ -125,8 +142,8 @@ StreamReactor::StreamReactor(RegistrationServiceImpl& service, grpc::CallbackSer
     : service_(service), context_(context) {
   const grpc::Status admission = service_.Admit(*context_, "RegisterStream", &client_);
   if (!admission.ok()) {
-    service_.Record("RegisterStream", admission, v1::ScanHeader(), 0, 0.0, nullptr,
-                    context_->peer());
+    service_.Record("RegisterStream", admission, v1::ScanHeader(), 0, 0.0,
+                    static_cast<const v1::RegistrationResult*>(nullptr), context_->peer());
     finished_ = true;
     Finish(admission);
     return;

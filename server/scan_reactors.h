@@ -10,21 +10,25 @@
 
 namespace r3pm::server {
 
-// Register: reads one scan, runs it on a worker, answers once. The header is
-// checked as soon as it arrives, so an unknown cad_id fails before the upload.
-class RegisterReactor final : public grpc::ServerReadReactor<v1::ScanChunk> {
+// Register and IdentifyPart: read one scan, run it on a worker, answer once.
+// The header is checked as soon as it arrives, so an unknown cad_id fails
+// before the upload. `Response` is the call's answer (v1::RegistrationResult or
+// v1::IdentificationResult); the service's overloads for it do the work.
+template <typename Response>
+class SingleScanReactor final : public grpc::ServerReadReactor<v1::ScanChunk> {
  public:
-  RegisterReactor(RegistrationServiceImpl& service, grpc::CallbackServerContext* context,
-                  v1::RegistrationResult* response);
+  SingleScanReactor(RegistrationServiceImpl& service, grpc::CallbackServerContext* context,
+                    Response* response);
   void OnReadDone(bool ok) override;
   void OnDone() override;
 
  private:
+  static const char* Method();
   void Complete(const grpc::Status& status);
 
   RegistrationServiceImpl& service_;
   grpc::CallbackServerContext* context_;
-  v1::RegistrationResult* response_;
+  Response* response_;
   bool admitted_ = false;  // counted among its client's open calls
   std::string client_;     // the client's address, as Admit counted it
   bool reserved_ = false;  // holds an in-flight slot
@@ -36,6 +40,8 @@ class RegisterReactor final : public grpc::ServerReadReactor<v1::ScanChunk> {
   uint64_t points_ = 0;
   ScanJob job_;
 };
+using RegisterReactor = SingleScanReactor<v1::RegistrationResult>;
+using IdentifyReactor = SingleScanReactor<v1::IdentificationResult>;
 
 // RegisterStream: scan after scan on one stream. One scan runs at a time and
 // results are written in order; while it runs the next scan is read ahead, and

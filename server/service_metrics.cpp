@@ -146,6 +146,7 @@ void ServiceMetrics::ObserveStages(const StageTimes& times) {
   ObserveStage("hypotheses", times.hypotheses_ms);
   ObserveStage("fine", times.fine_ms);
   ObserveStage("evaluate", times.evaluate_ms);
+  if (times.inspect_ms > 0) ObserveStage("inspect", times.inspect_ms);  // only when asked for
 }
 
 void ServiceMetrics::ObserveFitness(const std::string& cad_id, double fitness) {

@@ -14,5 +14,7 @@ Command AddSampleCommand(CLI::App& app);
 Command AddInfoCommand(CLI::App& app);
 Command AddPartsCommand(CLI::App& app);
 Command AddSimulateScanCommand(CLI::App& app);
+Command AddInspectCommand(CLI::App& app);
+Command AddIdentifyCommand(CLI::App& app);
 
 }  // namespace r3pm::cli

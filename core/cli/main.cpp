@@ -17,6 +17,8 @@ int main(int argc, char** argv) {
     commands.emplace_back(app.get_subcommands({})[before], std::move(command));
   };
   add(r3pm::cli::AddRegisterCommand);
+  add(r3pm::cli::AddInspectCommand);
+  add(r3pm::cli::AddIdentifyCommand);
   add(r3pm::cli::AddSampleCommand);
   add(r3pm::cli::AddInfoCommand);
   add(r3pm::cli::AddPartsCommand);

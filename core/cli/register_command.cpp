@@ -44,12 +44,6 @@ Eigen::Vector3d ParseVector3(const std::string& text, const std::string& flag) {
   return v;
 }
 
-nlohmann::json MatrixJson(const Eigen::Matrix4d& m) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r) rows.push_back({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
-  return rows;
-}
-
 void PrintText(const RegistrationResult& r, const std::string& model_version) {
   std::ostringstream out;
   out << std::fixed << std::setprecision(6);
@@ -124,10 +118,14 @@ int RunRegister(const RegisterArgs& args, bool model_given) {
 
 }  // namespace
 
-RegisterSession OpenSession(const RegisterArgs& args, bool model_given) {
-  Stopwatch watch;
-  RegisterSession session;
-  RegistrationOptions& options = session.options;
+nlohmann::json MatrixJson(const Eigen::Matrix4d& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) rows.push_back({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
+  return rows;
+}
+
+RegistrationOptions OptionsFromArgs(const RegisterArgs& args) {
+  RegistrationOptions options;
   options.coarse = CoarseMethodFromString(args.coarse);
   options.fine.method = FineMethodFromString(args.refine);
   options.iterations = args.iterations;
@@ -150,16 +148,30 @@ RegisterSession OpenSession(const RegisterArgs& args, bool model_given) {
   }
   if (!args.initial_guess.empty()) options.initial_guess = ReadTransform(args.initial_guess);
   ValidateOptions(options);
+  return options;
+}
+
+std::shared_ptr<const R3pmNet> LoadNetwork(const RegisterArgs& args,
+                                           const RegistrationOptions& options, bool model_given,
+                                           std::string* model_version) {
+  *model_version = "none";
+  if (options.coarse != CoarseMethod::kR3pm) return nullptr;
+  LoadedModel loaded = LoadModelOrDefault(args.model, !model_given);
+  if (loaded.is_default_initialisation)
+    std::cerr << "r3pm: note: no model at " << args.model
+              << "; using the untrained seeded network\n";
+  *model_version = loaded.net->weights().model_version;
+  return loaded.net;
+}
+
+RegisterSession OpenSession(const RegisterArgs& args, bool model_given) {
+  Stopwatch watch;
+  RegisterSession session;
+  session.options = OptionsFromArgs(args);
+  const RegistrationOptions& options = session.options;
   session.cad_file = ResolveCadFile(args);
 
-  if (options.coarse == CoarseMethod::kR3pm) {
-    LoadedModel loaded = LoadModelOrDefault(args.model, !model_given);
-    if (loaded.is_default_initialisation)
-      std::cerr << "r3pm: note: no model at " << args.model
-                << "; using the untrained seeded network\n";
-    session.net = loaded.net;
-    session.model_version = session.net->weights().model_version;
-  }
+  session.net = LoadNetwork(args, options, model_given, &session.model_version);
   CadLibrarySettings settings;
   settings.threads = args.threads;
   const std::string id = session.cad_file.stem().string();
@@ -223,11 +235,49 @@ nlohmann::json ResultJson(const RegisterArgs& args, const RegisterSession& sessi
   return j;
 }
 
+CLI::Option* AddRegistrationFlags(CLI::App& command_ref, RegisterArgs& args_ref) {
+  RegisterArgs* args = &args_ref;
+  CLI::App* command = &command_ref;
+  args->model = DefaultModelPath().string();
+  CLI::Option* model = command->add_option("--model", args->model, "Weights file (.r3w)")
+                           ->envname("R3PM_MODEL")
+                           ->capture_default_str();
+  command->add_option("--coarse", args->coarse, "Coarse method: r3pm | none")
+      ->capture_default_str();
+  command->add_option("--refine", args->refine, "Fine method: gicp | icp | none")
+      ->capture_default_str();
+  command->add_option("--iterations", args->iterations, "Coarse iterations K")
+      ->capture_default_str();
+  command->add_option("--points", args->points, "Scan points N entering the network")
+      ->capture_default_str();
+  command->add_option("--fine-points", args->fine_points, "Scan points entering GICP/ICP")
+      ->capture_default_str();
+  command->add_option(
+      "--tolerance", args->tolerance,
+      "Inlier distance tau in scan units (default: 1% of the CAD bounding-box diagonal)");
+  args->hypotheses.Add(*command);
+  command->add_option(
+      "--sensor", args->sensor,
+      "Sensor position x,y,z in the scan's frame and units (default: the frame's origin)");
+  command->add_option("--seed", args->seed, "Subsampling seed")->capture_default_str();
+  command->add_option("--threads", args->threads, "Threads for this registration")
+      ->capture_default_str();
+  command->add_option("--scan-unit", args->scan_unit,
+                      "Unit of the scan: mm | cm | m | inch (default: the CAD's)");
+  command->add_option("--cad-unit", args->cad_unit,
+                      "Unit of the CAD file: mm | cm | m | inch (default: the scan's)");
+  command->add_option(
+      "--initial-guess", args->initial_guess,
+      "Initial scan -> CAD pose (4x4 text file, scan units), e.g. the fixture's nominal pose");
+  command->add_flag("--json", args->json,
+                    "Print one JSON object (fields documented in the README)");
+  return model;
+}
+
 Command AddRegisterCommand(CLI::App& app) {
   auto args = std::make_shared<RegisterArgs>();
   CLI::App* sub =
       app.add_subcommand("register", "Register a scan to a CAD model and print the transform");
-  args->model = DefaultModelPath().string();
   sub->add_option(
          "--cad", args->cad,
          "CAD model: a mesh (STL/OBJ/OFF/PLY) or cloud file, or the id of one in --cad-dir")
@@ -244,35 +294,7 @@ Command AddRegisterCommand(CLI::App& app) {
                       "--out (.jsonl or .csv; default JSON lines on stdout), a summary at the end")
           ->check(CLI::ExistingDirectory);
   scan->excludes(scan_dir);
-  auto* model = sub->add_option("--model", args->model, "Weights file (.r3w)")
-                    ->envname("R3PM_MODEL")
-                    ->capture_default_str();
-  sub->add_option("--coarse", args->coarse, "Coarse method: r3pm | none")->capture_default_str();
-  sub->add_option("--refine", args->refine, "Fine method: gicp | icp | none")
-      ->capture_default_str();
-  sub->add_option("--iterations", args->iterations, "Coarse iterations K")->capture_default_str();
-  sub->add_option("--points", args->points, "Scan points N entering the network")
-      ->capture_default_str();
-  sub->add_option("--fine-points", args->fine_points, "Scan points entering GICP/ICP")
-      ->capture_default_str();
-  sub->add_option(
-      "--tolerance", args->tolerance,
-      "Inlier distance tau in scan units (default: 1% of the CAD bounding-box diagonal)");
-  args->hypotheses.Add(*sub);
-  sub->add_option(
-      "--sensor", args->sensor,
-      "Sensor position x,y,z in the scan's frame and units (default: the frame's origin)");
-  sub->add_option("--seed", args->seed, "Subsampling seed")->capture_default_str();
-  sub->add_option("--threads", args->threads, "Threads for this registration")
-      ->capture_default_str();
-  sub->add_option("--scan-unit", args->scan_unit,
-                  "Unit of the scan: mm | cm | m | inch (default: the CAD's)");
-  sub->add_option("--cad-unit", args->cad_unit,
-                  "Unit of the CAD file: mm | cm | m | inch (default: the scan's)");
-  sub->add_option(
-      "--initial-guess", args->initial_guess,
-      "Initial scan -> CAD pose (4x4 text file, scan units), e.g. the fixture's nominal pose");
-  sub->add_flag("--json", args->json, "Print one JSON object (fields documented in the README)");
+  CLI::Option* model = AddRegistrationFlags(*sub, *args);
   sub->add_option(
       "--out", args->out,
       "One scan: write it aligned, as PLY. --scan-dir: the results file, .jsonl or .csv");

@@ -2,6 +2,7 @@
 // What one `r3pm register` run sets up once and reuses for every scan it
 // registers: the options, the network and the CAD model.
 
+#include <CLI/CLI.hpp>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -34,6 +35,23 @@ struct RegisterSession {
   std::shared_ptr<const CadModel> cad;
   double load_ms = 0;  // options, model and CAD, before the first scan
 };
+
+// The flags of every command that registers (register, inspect, identify):
+// model, methods, sizes, tolerance, hypotheses, sensor, seed, threads, units,
+// initial guess, --json. Returns --model, whose count tells whether it was given.
+CLI::Option* AddRegistrationFlags(CLI::App& command, RegisterArgs& args);
+
+// The options the flags ask for, checked (no CAD model is needed for them).
+RegistrationOptions OptionsFromArgs(const RegisterArgs& args);
+
+// Text of a 4x4 matrix as JSON rows.
+nlohmann::json MatrixJson(const Eigen::Matrix4d& m);
+
+// The network the options need (null with --coarse none), from --model or the
+// bundled default; *model_version names it ("none" without one).
+std::shared_ptr<const R3pmNet> LoadNetwork(const RegisterArgs& args,
+                                           const RegistrationOptions& options, bool model_given,
+                                           std::string* model_version);
 
 // Checks the options, loads the model (unless --coarse none) and builds the CAD
 // model from --cad: a mesh or cloud file, or the id of a file in --cad-dir.

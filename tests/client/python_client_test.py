@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """The Python client backs off as an overloaded server asks: a RESOURCE_EXHAUSTED
-answer with a grpc-retry-pushback-ms trailer is sent again after that pause; any
-other failure, or one without the trailer, reaches the caller at once. Points
-are checked before anything is sent (ValueError naming the problem), numpy
-arrays and sequences travel as the same bytes, a result's transform reads as a
-4x4 array. No server: the stub is a fake.
+answer with a grpc-retry-pushback-ms trailer is sent again after that pause (for
+register and identify alike); any other failure, or one without the trailer,
+reaches the caller at once. Points are checked before anything is sent
+(ValueError naming the problem), numpy arrays and sequences travel as the same
+bytes, a result's transform reads as a 4x4 array, an inspection and an
+identification as the CLI's JSON dicts. No server: the stub is a fake.
 
    python_client_test.py STUB_DIR CLIENT_DIR"""
 
@@ -33,7 +34,7 @@ class FakeError(grpc.RpcError):
 
 
 class FakeStub:
-    """Answers Register with the queued errors, then with "ok"."""
+    """Answers Register and IdentifyPart with the queued errors, then with "ok"."""
 
     def __init__(self, errors):
         self.errors, self.calls = list(errors), []
@@ -43,6 +44,8 @@ class FakeStub:
         if self.errors:
             raise self.errors.pop(0)
         return "ok"
+
+    IdentifyPart = Register
 
     def RegisterStream(self, chunks, timeout=None, metadata=None):
         """Reads the whole stream (as gRPC's thread would), one result per scan."""
@@ -169,6 +172,128 @@ class Points(unittest.TestCase):
         self.assertEqual([r.scan_index for r in results], [0, 1, 2])
 
 
+class Identify(unittest.TestCase):
+    def test_sends_the_candidates_and_options_without_a_cad_id(self):
+        stub = FakeStub([])
+        client_with(stub).identify(POINTS, candidates=("flange", "shaft"), request_id="id-1",
+                                   shortlist=2, budget_ms=250.0, seed=4)
+        chunks = stub.calls[0][0]
+        header = chunks[0].header
+        self.assertEqual(header.cad_id, "")
+        self.assertEqual(list(header.candidate_cad_ids), ["flange", "shaft"])
+        self.assertEqual((header.identification.shortlist, header.identification.budget_ms), (2, 250.0))
+        self.assertEqual((header.request_id, header.options.seed, header.expected_points), ("id-1", 4, 30))
+        self.assertTrue(chunks[-1].end_of_scan)
+
+    def test_an_overloaded_answer_is_retried_as_for_register(self):
+        stub = FakeStub([OVERLOADED])
+        self.assertEqual(client_with(stub).identify(POINTS), "ok")
+        self.assertEqual(len(stub.calls), 2)
+        self.assertGreaterEqual(stub.calls[1][1] - stub.calls[0][1], 0.08)
+        self.assertEqual(stub.calls[0][0], stub.calls[1][0])
+        stub = FakeStub([OVERLOADED] * 3)
+        with self.assertRaises(grpc.RpcError):
+            client_with(stub).identify(POINTS, overload_retries=1)
+        self.assertEqual(len(stub.calls), 2)
+        stub = FakeStub([FakeError(grpc.StatusCode.NOT_FOUND)])
+        with self.assertRaises(grpc.RpcError):
+            client_with(stub).identify(POINTS)
+        self.assertEqual(len(stub.calls), 1)
+
+    def test_one_string_of_candidates_and_bad_points_are_refused_before_sending(self):
+        stub = FakeStub([])
+        with self.assertRaises(ValueError) as raised:
+            client_with(stub).identify(POINTS, candidates="flange")
+        self.assertIn("['flange']", str(raised.exception))
+        with self.assertRaises(ValueError):
+            client_with(stub).identify(np.ones((4, 2)))
+        self.assertEqual(stub.calls, [])
+
+    def test_reads_as_the_cli_json(self):
+        pb = r3pm_client.pb
+        values = [1, 0, 0, 10, 0, 1, 0, 20, 0, 0, 1, 30, 0, 0, 0, 1]
+        result = pb.IdentificationResult(
+            cad_id="angle_bracket", prune_ms=1.5, register_ms=20.0, total_ms=22.0,
+            candidates=[pb.IdentificationCandidate(cad_id="angle_bracket", stage=pb.CANDIDATE_STAGE_REGISTERED,
+                                                   shape_distance=0.1, score=0.93,
+                                                   verdict=pb.VERDICT_STATUS_ALIGNED,
+                                                   transform=pb.Transform(matrix=values), fitness=0.8),
+                        pb.IdentificationCandidate(cad_id="shaft", stage=pb.CANDIDATE_STAGE_FAILED,
+                                                   shape_distance=0.4, failure="too few points"),
+                        pb.IdentificationCandidate(cad_id="base_plate",
+                                                   stage=pb.CANDIDATE_STAGE_PRUNED_BY_SIZE,
+                                                   shape_distance=float("inf"))])
+        found = r3pm_client.identification(result)
+        self.assertEqual(found["cad_id"], "angle_bracket")
+        self.assertEqual(found["times_ms"], {"prune": 1.5, "register": 20.0, "total": 22.0})
+        first, failed, pruned = found["candidates"]
+        self.assertEqual((first["stage"], first["verdict"], first["score"], first["fitness"]),
+                         ("registered", "aligned", 0.93, 0.8))
+        self.assertEqual(first["transform"][1], [0, 1, 0, 20])
+        self.assertEqual((failed["stage"], failed["failure"], failed["transform"], failed["score"]),
+                         ("failed", "too few points", None, None))
+        self.assertEqual((pruned["stage"], pruned["shape_distance"]), ("pruned-by-size", None))
+        self.assertNotIn("failure", pruned)
+        self.assertIsNone(r3pm_client.identification(pb.IdentificationResult())["cad_id"])
+
+
+class Inspection(unittest.TestCase):
+    def result(self, **fields):
+        pb = r3pm_client.pb
+        inspection = pb.Inspection(
+            reference=pb.INSPECTION_REFERENCE_MESH, inspected_points=90, unrelated_points=10,
+            max_deviation=3.0, deviation_mean=0.01, deviation_std=0.2, deviation_min=-0.5,
+            deviation_max=0.6, deviation_p50=0.0, deviation_p90=0.25, deviation_p95=0.3,
+            deviation_p99=0.5, tolerance=0.3, out_of_tolerance_points=4, coverage=0.4,
+            coverage_radius=1.2,
+            bands=[pb.ToleranceBand(limit=0.1, points=45, share=0.5),
+                   pb.ToleranceBand(limit=0.3, points=86, share=86 / 90)], **fields)
+        return pb.RegistrationResult(inspection=inspection)
+
+    def test_reads_as_the_cli_json(self):
+        found = r3pm_client.inspection(self.result())
+        self.assertEqual(found["reference"], "mesh")
+        self.assertEqual((found["inspected_points"], found["unrelated_points"]), (90, 10))
+        self.assertEqual(found["deviation"], {"mean": 0.01, "std": 0.2, "min": -0.5, "max": 0.6, "p50": 0.0,
+                                              "p90": 0.25, "p95": 0.3, "p99": 0.5})
+        self.assertEqual(found["bands"][0], {"limit": 0.1, "points": 45, "share": 0.5})
+        self.assertEqual((found["tolerance"], found["out_of_tolerance_points"]), (0.3, 4))
+        self.assertEqual((found["coverage"], found["coverage_radius"], found["max_deviation"]),
+                         (0.4, 1.2, 3.0))
+        self.assertEqual(r3pm_client.inspection(self.result().inspection), found)  # the message itself too
+
+    def test_deviations_are_the_packed_float32_values(self):
+        values = np.array([0.5, -0.25, np.nan, 1e-3], dtype="<f4")
+        got = r3pm_client.deviations(self.result(deviations_f32=values.tobytes()))
+        self.assertEqual(got.dtype, np.float32)
+        np.testing.assert_array_equal(got, values)
+        got[0] = 7  # a copy the caller may change
+
+    def test_absent_is_a_value_error_saying_what_to_ask_for(self):
+        pb = r3pm_client.pb
+        for read in (r3pm_client.inspection, r3pm_client.deviations):
+            with self.assertRaises(ValueError) as raised:
+                read(pb.RegistrationResult())
+            self.assertIn("InspectionOptions", str(raised.exception))
+        with self.assertRaises(ValueError) as raised:
+            r3pm_client.deviations(self.result())
+        self.assertIn("return_deviations=True", str(raised.exception))
+        with self.assertRaises(ValueError):
+            r3pm_client.deviations(self.result(deviations_f32=b"abcde"))
+
+    def test_register_passes_the_options_through(self):
+        stub = FakeStub([])
+        pb = r3pm_client.pb
+        client_with(stub).register("bracket", POINTS,
+                                   inspection=pb.InspectionOptions(bands=[0.2, 0.5], return_deviations=True))
+        header = stub.calls[0][0][0].header
+        self.assertTrue(header.options.HasField("inspection"))
+        self.assertEqual(list(header.options.inspection.bands), [0.2, 0.5])
+        self.assertTrue(header.options.inspection.return_deviations)
+        client_with(stub).register("bracket", POINTS)
+        self.assertFalse(stub.calls[1][0][0].header.options.HasField("inspection"))
+
+
 class TransformMatrix(unittest.TestCase):
     def test_is_the_row_major_4x4_of_a_result_an_alternative_or_a_transform(self):
         pb = r3pm_client.pb
@@ -196,7 +321,22 @@ class CommandLine(unittest.TestCase):
         self.assertTrue(parse(["--json", "list"]).json)
         self.assertTrue(parse(["list", "--json"]).json)
         self.assertTrue(parse(["register", "--cad", "x", "scan.ply", "--json"]).json)
+        self.assertTrue(parse(["identify", "scan.ply", "--json"]).json)
         self.assertFalse(parse(["info"]).json)
+
+    def test_identify_and_inspect_arguments(self):
+        parse = r3pm_client.cli._parser().parse_args
+        args = parse(["identify", "--candidates", "flange,shaft", "--shortlist", "2", "scan.ply"])
+        self.assertEqual((args.candidates, args.shortlist, args.scan), ("flange,shaft", 2, "scan.ply"))
+        self.assertEqual(r3pm_client.cli._split_ids(args.candidates), ["flange", "shaft"])
+        self.assertEqual(r3pm_client.cli._split_ids(""), [])
+        self.assertEqual(r3pm_client.cli._split_ids("a,"), ["a", ""])  # refused by the server, not "a"
+        self.assertTrue(parse(["register", "--cad", "x", "--inspect", "scan.ply"]).inspect)
+        self.assertFalse(parse(["register", "--cad", "x", "scan.ply"]).inspect)
+
+    def test_json_has_no_nan(self):
+        self.assertEqual(r3pm_client.cli._dumps({"a": [float("nan"), 1.0], "b": float("inf")}),
+                         '{"a": [null, 1.0], "b": null}')
 
 
 if __name__ == "__main__":

@@ -5,8 +5,9 @@
 grpcio, protobuf and numpy, and used from that venv's python, outside the source
 tree, against a real r3pm-server: list_cad_models, a registration read as numpy
 (a 4x4 transform near the sample's ground truth, fitness, verdict), the same scan
-as float32 and float64 arrays, register_stream, the command line, an unknown
-cad_id (NOT_FOUND naming it) and a NaN point (ValueError before anything is sent).
+as float32 and float64 arrays, an inspection and an identification read through
+the package's helpers, register_stream, the command line, an unknown cad_id
+(NOT_FOUND naming it) and a NaN point (ValueError before anything is sent).
 
    python_package_test.py SERVER_BINARY SOURCE_DIR SCRATCH_DIR
 
@@ -93,6 +94,24 @@ CHECK = textwrap.dedent('''
     except grpc.RpcError as error:
         assert error.code() == grpc.StatusCode.NOT_FOUND, error.code()
         assert "no_such_part" in error.details(), error.details()
+
+    # Inspection and identification: the new calls and helpers of the installed package.
+    inspected = client.register("angle_bracket", points, seed=5,
+                                inspection=r3pm_client.pb.InspectionOptions(return_deviations=True))
+    report = r3pm_client.inspection(inspected)
+    assert report["reference"] == "mesh" and len(report["bands"]) == 3, report
+    assert report["inspected_points"] + report["unrelated_points"] == len(points), report
+    assert 0 < report["coverage"] <= 1, report
+    deviations = r3pm_client.deviations(inspected)
+    assert deviations.dtype == np.float32 and deviations.shape == (len(points),), deviations.shape
+    assert np.array_equal(r3pm_client.transform_matrix(inspected), T), "inspection changed the pose"
+    found = client.identify(points, candidates=["angle_bracket", "flange"], seed=5, budget_ms=60000)
+    summary = r3pm_client.identification(found)
+    assert sorted(c["cad_id"] for c in summary["candidates"]) == ["angle_bracket", "flange"], summary
+    assert summary["cad_id"] in ("angle_bracket", None), summary
+    assert set(summary["times_ms"]) == {"prune", "register", "total"}, summary
+    print(f"inspected: mean deviation {report['deviation']['mean']:.3f}, coverage "
+          f"{report['coverage']:.2f}; identified: {summary['cad_id']}")
 
     bad = points.copy()
     bad[7, 1] = np.nan

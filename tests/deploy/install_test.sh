@@ -46,7 +46,7 @@ version=$(sed -n 's/^project(r3pm VERSION \([0-9.]*\).*/\1/p' "$source/CMakeList
 deb=$work/r3pm_${version}_amd64.deb
 [[ -f $deb ]] || fail "no $(basename "$deb"): $(ls "$work")"
 depends=$(dpkg-deb -f "$deb" Depends)
-for lib in libgrpc++ libprotobuf libpcl-common libspdlog libprometheus-cpp-pull libssl3; do
+for lib in libgrpc++ libprotobuf libpcl-common libspdlog libprometheus-cpp-pull libssl3 libembree3 libcairo2; do
   grep -q "$lib" <<<"$depends" || fail "Depends lacks $lib: $depends"
 done
 contents=$(dpkg-deb -c "$deb")

@@ -71,6 +71,34 @@ TEST_P(PlyRoundTrip, RandomMeshReadsBackIdentical) {
   EXPECT_EQ(back.faces, mesh.faces);
 }
 
+TEST_P(PlyRoundTrip, PointsWithScalarAndColoursReadBackAndDeclareTheirProperties) {
+  r3pm::testing::TempDir dir;
+  const PointCloud cloud = AwkwardCloud(false);
+  PlyPointExtras extras;
+  extras.scalar_name = "deviation";
+  extras.scalar = {0.25f, -0.5f, std::numeric_limits<float>::quiet_NaN(), 1e-7f, 3.0f};
+  extras.colours = {{255, 0, 0}, {0, 0, 255}, {128, 128, 128}, {255, 255, 255}, {1, 2, 3}};
+  WritePly(dir / "deviations.ply", cloud.points, extras, GetParam());
+  const PointCloud back = ReadPointCloud(dir / "deviations.ply");
+  EXPECT_TRUE(BitIdentical(back.points, cloud.points));
+  std::ifstream in(dir / "deviations.ply", std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto at = bytes.find("end_header\n");
+  ASSERT_NE(at, std::string::npos);
+  EXPECT_THAT(bytes.substr(0, at),
+              HasSubstr("property float z\nproperty float deviation\nproperty uchar red\n"
+                        "property uchar green\nproperty uchar blue\n"));
+  if (GetParam() == PlyEncoding::kBinaryLittleEndian) {
+    const std::size_t record = 4 * sizeof(float) + 3;
+    ASSERT_EQ(bytes.size() - at - std::string("end_header\n").size(), 5 * record);
+    float deviation = 0;
+    const std::size_t second = at + std::string("end_header\n").size() + record;
+    std::memcpy(&deviation, bytes.data() + second + 3 * sizeof(float), sizeof(float));
+    EXPECT_EQ(deviation, -0.5f);
+    EXPECT_EQ(static_cast<unsigned char>(bytes[second + 4 * sizeof(float) + 2]), 255u);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Encodings, PlyRoundTrip,
                          ::testing::Values(PlyEncoding::kBinaryLittleEndian, PlyEncoding::kAscii),
                          [](const auto& param_info) {
@@ -111,6 +139,25 @@ TEST(PlyWriter, RejectsFaceIndexOutOfRange) {
   const Error error = testing::CaughtError([&] { WritePly(dir / "bad.ply", mesh); });
   EXPECT_EQ(error.code(), ErrorCode::kInvalidArgument);
   EXPECT_THAT(error.what(), HasSubstr("refers to vertex 3 of 3"));
+}
+
+TEST(PlyWriter, RejectsExtrasOfTheWrongLengthOrName) {
+  r3pm::testing::TempDir dir;
+  const PointCloud cloud = AwkwardCloud(false);
+  PlyPointExtras extras;
+  extras.scalar_name = "deviation";
+  extras.scalar = {1.0f, 2.0f};
+  Error error = testing::CaughtError([&] { WritePly(dir / "bad.ply", cloud.points, extras); });
+  EXPECT_EQ(error.code(), ErrorCode::kInvalidArgument);
+  EXPECT_THAT(error.what(), HasSubstr("5 points with 2 values of 'deviation'"));
+  extras.scalar.assign(5, 0.0f);
+  extras.scalar_name = "dev iation";
+  error = testing::CaughtError([&] { WritePly(dir / "bad.ply", cloud.points, extras); });
+  EXPECT_THAT(error.what(), HasSubstr("not 'dev iation'"));
+  extras.scalar.clear();
+  extras.colours.assign(4, {0, 0, 0});
+  error = testing::CaughtError([&] { WritePly(dir / "bad.ply", cloud.points, extras); });
+  EXPECT_THAT(error.what(), HasSubstr("5 points with 4 colours"));
 }
 
 TEST(PlyWriter, RejectsMissingFolder) {

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <iostream>
 #include <limits>
 #include <numbers>
 #include <utility>
@@ -108,26 +109,31 @@ TEST_F(BundledSampleTest, LocalShiftsLeaveTheWrongFaceOfAPlate) {
 TEST_F(BundledSampleTest, LocalTurnsRecoverAStartOffAboutOneAxis) {
   // Start from the truth turned about a CAD axis through the CAD centroid, by
   // more than GICP's basin: the shifts alone stay stuck, a turned start gets out.
-  // Which of the nine turns are stuck and rescued varies with the build's floating
-  // point; that the turns rescue one the shifts cannot reach does not.
+  // Which turns are stuck and which rescued varies with the CPU and the build's
+  // floating point (a GICP run from 40-60 degrees off is chaotic), so the test
+  // tries both directions about each axis over a range of angles; that the
+  // turns rescue some starts the shifts cannot reach does not vary.
   const Registrar registrar(net_);
   int stuck = 0, rescued = 0;
-  for (const auto& [axis, degrees] : {std::pair{0, 40.0}, std::pair{0, 50.0}, std::pair{0, 60.0},
-                                      std::pair{1, 40.0}, std::pair{1, 50.0}, std::pair{1, 60.0},
-                                      std::pair{2, 40.0}, std::pair{2, 50.0}, std::pair{2, 60.0}}) {
-    const Eigen::Matrix4d start = TurnedTruth(axis, degrees);
-    const RegistrationResult shifted =
-        registrar.Register(scan_, *cad_, From(start, {HypothesisSource::kLocalShifts}));
-    const RegistrationResult turned = registrar.Register(
-        scan_, *cad_, From(start, {HypothesisSource::kLocalShifts, HypothesisSource::kLocalTurns}));
-    if (Solved(shifted)) continue;  // the shifts reached it from this turn
-    ++stuck;
-    if (Solved(turned) && turned.quality.fitness > 0.95) ++rescued;
+  for (int axis = 0; axis < 3; ++axis) {
+    for (const double degrees : {-60.0, -55.0, -50.0, -45.0, -40.0, -35.0, -30.0, -25.0, 25.0, 30.0,
+                                 35.0, 40.0, 45.0, 50.0, 55.0, 60.0}) {
+      const Eigen::Matrix4d start = TurnedTruth(axis, degrees);
+      const RegistrationResult shifted =
+          registrar.Register(scan_, *cad_, From(start, {HypothesisSource::kLocalShifts}));
+      if (Solved(shifted)) continue;  // the shifts reached it from this turn
+      ++stuck;
+      const RegistrationResult turned = registrar.Register(
+          scan_, *cad_,
+          From(start, {HypothesisSource::kLocalShifts, HypothesisSource::kLocalTurns}));
+      if (Solved(turned) && turned.quality.fitness > 0.95) ++rescued;
+    }
   }
   EXPECT_GE(stuck, 1)
       << "the shifts reached the truth from every turn: the test would mean nothing";
   EXPECT_GE(rescued, 1) << "the turns rescued none of the " << stuck
                         << " starts the shifts could not";
+  std::cout << "local turns: " << rescued << " of " << stuck << " stuck starts rescued\n";
 }
 
 TEST_F(BundledSampleTest, FarShiftsReachAStartThatSlidFarAlongThePart) {

@@ -11,7 +11,7 @@
 
 #include "r3pm/common/error.h"
 #include "r3pm/synth/depth_camera.h"
-#include "synth/box_mesh.h"
+#include "support/box_mesh.h"
 
 namespace r3pm {
 namespace {

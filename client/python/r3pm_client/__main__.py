@@ -1,4 +1,5 @@
-"""python3 -m r3pm_client --server HOST:PORT register --cad ID SCAN [--json] | list | info"""
+"""python3 -m r3pm_client --server HOST:PORT register --cad ID SCAN [--inspect] [--json] |
+identify SCAN [--candidates A,B] [--json] | list | info"""
 
 import sys
 

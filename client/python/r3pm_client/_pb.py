@@ -46,6 +46,8 @@ except ModuleNotFoundError as packaged:
 # The generated messages carry no static types (Debian's protoc 3.5 predates
 # --pyi_out); these names say in signatures which message a value is.
 RegistrationResult = Any
+IdentificationResult = Any
+Inspection = Any
 ListCadModelsResponse = Any
 ServerInfo = Any
 ScanHeader = Any

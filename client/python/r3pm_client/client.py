@@ -1,18 +1,20 @@
-"""The channel to one r3pm server and its four calls."""
+"""The channel to one r3pm server and its calls."""
 
 import time
-from typing import Any, Iterable, Iterator, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Iterable, Iterator, List, Optional, Sequence, Tuple, TypeVar
 
 import grpc
 import numpy as np
 import numpy.typing as npt
 
-from ._pb import ListCadModelsResponse, RegistrationResult, ScanChunk, ScanHeader, ServerInfo, pb, pb_grpc
+from ._pb import (IdentificationResult, ListCadModelsResponse, RegistrationResult, ScanChunk, ScanHeader,
+                  ServerInfo, pb, pb_grpc)
 from .points import PointsLike, as_points, pack
 
 CHUNK_POINTS = 65536  # points per message: 768 KiB, far below the server's message limit
 
 Metadata = Sequence[Tuple[str, str]]
+_Reply = TypeVar("_Reply")
 
 
 def scan_chunks(header: ScanHeader, points: PointsLike,
@@ -137,21 +139,62 @@ class Client:
         shape, empty, NaN or infinite coordinates). `unit`: a pb.LENGTH_UNIT_* of
         the coordinates. `options`: fields of r3pm.v1.RegistrationOptions
         (iterations, points, tolerance, refine, coarse_method, seed,
-        hypotheses=pb.HypothesisOptions(budget_ms=..), sensor_position=pb.Vector3(..)).
-        A server at its in-flight limit answers RESOURCE_EXHAUSTED with a retry
-        pushback; the call is then sent again after that pause, up to
-        `overload_retries` times. Any other failure raises grpc.RpcError."""
+        hypotheses=pb.HypothesisOptions(budget_ms=..), sensor_position=pb.Vector3(..),
+        inspection=pb.InspectionOptions(bands=[..], tolerance=.., return_deviations=True):
+        the aligned scan is then measured against the CAD surface, see `inspection`
+        and `deviations`). A server at its in-flight limit answers
+        RESOURCE_EXHAUSTED with a retry pushback; the call is then sent again after
+        that pause, up to `overload_retries` times. Any other failure raises
+        grpc.RpcError."""
         points = as_points(xyz)
         header = pb.ScanHeader(cad_id=cad_id, request_id=request_id, unit=unit,
                                options=pb.RegistrationOptions(**options),
                                expected_points=len(points))
-        for attempt in range(overload_retries + 1):
+        return self._with_pushback(
+            lambda: self._stub.Register(_chunks(header, points), timeout=self._timeout,
+                                        metadata=self._metadata),
+            overload_retries)
+
+    def identify(self, xyz: PointsLike, candidates: Sequence[str] = (), request_id: str = "",
+                 unit: int = pb.LENGTH_UNIT_UNSPECIFIED, shortlist: int = 0, budget_ms: float = 0,
+                 overload_retries: int = 3, **options: Any) -> IdentificationResult:
+        """Which part a scan shows: registers it against the CAD models `candidates`
+        (ids; empty: every model of the server's library) and returns the
+        r3pm.v1.IdentificationResult. Its `cad_id` is the part found, empty when
+        none is aligned (an unknown part); `candidates` ranks them, registered
+        ones first (see `identification` for a dict).
+
+        `shortlist`: candidates registered in full after the cheap pruning, 1..64
+        (0: the server's default, 4). `budget_ms`: time for the whole
+        identification (0: the server's, 400 ms); the client's timeout caps it.
+        `xyz`, `unit`, `options` (every candidate's RegistrationOptions) and the
+        overload retries are as for `register`."""
+        if isinstance(candidates, (str, bytes)):
+            raise ValueError(f"candidates must be a sequence of CAD ids, not one string "
+                             f"({candidates!r}); pass [{candidates!r}]")
+        points = as_points(xyz)
+        header = pb.ScanHeader(request_id=request_id, unit=unit,
+                               options=pb.RegistrationOptions(**options),
+                               expected_points=len(points), candidate_cad_ids=list(candidates),
+                               identification=pb.IdentificationOptions(shortlist=shortlist,
+                                                                       budget_ms=budget_ms))
+        return self._with_pushback(
+            lambda: self._stub.IdentifyPart(_chunks(header, points), timeout=self._timeout,
+                                            metadata=self._metadata),
+            overload_retries)
+
+    @staticmethod
+    def _with_pushback(call: Callable[[], _Reply], overload_retries: int) -> _Reply:
+        """`call()`, sent again after the pause an overloaded server asks for
+        (RESOURCE_EXHAUSTED with a retry pushback), at most `overload_retries`
+        times. `call` makes its messages anew each time: a stream is read once."""
+        retries = max(overload_retries, 0)
+        for attempt in range(retries + 1):
             try:
-                return self._stub.Register(_chunks(header, points), timeout=self._timeout,
-                                           metadata=self._metadata)
+                return call()
             except grpc.RpcError as error:
                 pause = retry_pushback_s(error)
-                if attempt == overload_retries or pause is None:
+                if attempt == retries or pause is None:
                     raise
                 time.sleep(pause)
         raise AssertionError("unreachable")

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cctype>
 #include <charconv>
 #include <cstdint>
 #include <cstring>
@@ -76,6 +77,62 @@ void WritePly(const std::filesystem::path& path, const PointCloud& cloud, PlyEnc
   const bool normals = cloud.has_normals();
   std::string bytes = Header(encoding, cloud.points.cols(), normals, -1);
   AppendVertices(bytes, encoding, cloud.points, normals ? &cloud.normals : nullptr);
+  io::WriteFileBytes(path, bytes);
+}
+
+void WritePly(const std::filesystem::path& path, const Points& points, const PlyPointExtras& extras,
+              PlyEncoding encoding) {
+  const auto n = static_cast<std::size_t>(points.cols());
+  const bool scalar = !extras.scalar.empty(), colours = !extras.colours.empty();
+  if (scalar && extras.scalar.size() != n)
+    io::ThrowFileError(ErrorCode::kInvalidArgument, path,
+                       "cannot write " + std::to_string(n) + " points with " +
+                           std::to_string(extras.scalar.size()) + " values of '" +
+                           extras.scalar_name + "'");
+  if (colours && extras.colours.size() != n)
+    io::ThrowFileError(ErrorCode::kInvalidArgument, path,
+                       "cannot write " + std::to_string(n) + " points with " +
+                           std::to_string(extras.colours.size()) + " colours");
+  const bool name_ok =
+      !extras.scalar_name.empty() &&
+      std::all_of(extras.scalar_name.begin(), extras.scalar_name.end(),
+                  [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
+  if (scalar && !name_ok)
+    io::ThrowFileError(
+        ErrorCode::kInvalidArgument, path,
+        "a PLY property needs a name of letters, digits and '_', not '" + extras.scalar_name + "'");
+  std::string header = Header(encoding, points.cols(), false, -1);
+  std::string more;
+  if (scalar) more += "property float " + extras.scalar_name + "\n";
+  if (colours) more += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  header.insert(header.size() - std::string("end_header\n").size(), more);
+  std::string bytes = std::move(header);
+  bytes.reserve(bytes.size() + n * (encoding == PlyEncoding::kAscii ? 64 : 19));
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto col = static_cast<Eigen::Index>(i);
+    const bool ascii = encoding == PlyEncoding::kAscii;
+    for (int k = 0; k < 3; ++k) {
+      const bool last = k == 2 && !scalar && !colours;
+      if (ascii)
+        AppendAscii(bytes, points(k, col), last ? '\n' : ' ');
+      else
+        AppendBinary(bytes, points(k, col));
+    }
+    if (scalar) {
+      if (ascii)
+        AppendAscii(bytes, extras.scalar[i], colours ? ' ' : '\n');
+      else
+        AppendBinary(bytes, extras.scalar[i]);
+    }
+    if (colours) {
+      for (int k = 0; k < 3; ++k) {
+        if (ascii)
+          AppendAscii(bytes, static_cast<int>(extras.colours[i][k]), k == 2 ? '\n' : ' ');
+        else
+          AppendBinary(bytes, extras.colours[i][k]);
+      }
+    }
+  }
   io::WriteFileBytes(path, bytes);
 }
 

@@ -117,6 +117,8 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   model->face_directions = from_mesh && fine.has_normals()
                                ? DominantFaceDirectionsOfNormals(fine.normals, kPartFaceDirections)
                                : DominantFaceDirections(model->fine_points, kPartFaceDirections);
+  model->shape = ComputeShapeSignature(evaluation, fine.points, model->fine_normals,
+                                       model->fine_normals_oriented, model->bounding_box_diagonal);
   try {
     // A tessellated mesh of a six-fold flange is not exactly six-fold; 0.2 % of
     // the part's radius is below what a scan resolves (the bundled flange needs
@@ -168,6 +170,7 @@ std::shared_ptr<const CadModel> CadLibrary::BuildModel(std::string id, const Poi
       Subsample(cloud, settings.network_points, SubsampleMethod::kFarthest, seed ^ kNetworkSalt);
   PointCloud fine =
       Subsample(cloud, settings.fine_points, SubsampleMethod::kRandom, seed ^ kFineSalt);
+  model->surface = std::make_shared<const SurfaceDistance>(cloud.points);
   return FinishModel(std::move(model), evaluation, network, fine, false, net, settings);
 }
 
@@ -189,6 +192,7 @@ std::shared_ptr<const CadModel> CadLibrary::BuildModel(std::string id, const Tri
   PointCloud evaluation = SampleSurfaceUniform(mesh, evaluation_n, seed ^ kEvaluationSalt);
   PointCloud network = SampleSurfaceEven(mesh, settings.network_points, seed ^ kNetworkSalt);
   PointCloud fine = SampleSurfaceUniform(mesh, settings.fine_points, seed ^ kFineSalt);
+  model->surface = std::make_shared<const SurfaceDistance>(mesh);
   return FinishModel(std::move(model), evaluation, network, fine, true, net, settings);
 }
 

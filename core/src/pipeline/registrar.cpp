@@ -66,6 +66,9 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
   if (options.fine.method != FineMethod::kNone && cad.fine_target == nullptr)
     throw Error(ErrorCode::kFailedPrecondition,
                 "CAD model '" + cad.id + "' has no fine-registration target");
+  if (options.inspection && cad.surface == nullptr)
+    throw Error(ErrorCode::kFailedPrecondition,
+                "CAD model '" + cad.id + "' has no surface to inspect against");
   // Errors before the door check name the caller's input; after it, the input has
   // passed every check, so an error inside a stage is the service's own defect and
   // is reported as such, not as a bad request in a stage's internal terms.
@@ -213,6 +216,25 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
     if (q.inlier_rmse) *q.inlier_rmse /= s;
     result.quality = q;
     result.times.evaluate_ms = watch.ElapsedMs();
+
+    // 7. Inspect: every scan point's deviation from the CAD surface at the final
+    // pose, in scan units (inspection/inspection.h), when the request asks.
+    if (options.inspection) {
+      enter(Stage::kInspect);
+      watch.Restart();
+      // The verification sample's spacing is the scan's own when the sample is
+      // the whole scan; a thinner sample's is wider, so Inspect measures it then.
+      const double spacing =
+          valid.size() <= kVerificationPoints ? found.noise.spacing * to_scan_units : 0.0;
+      const InspectionInput input{.scan = scan.points,
+                                  .transform = result.transform,
+                                  .scan_to_cad_scale = s,
+                                  .registration_tolerance = tau_scan,
+                                  .scan_spacing = spacing,
+                                  .threads = options.threads};
+      result.inspection = Inspect(input, cad, *options.inspection);
+      result.times.inspect_ms = watch.ElapsedMs();
+    }
     result.times.total_ms = total.ElapsedMs();
     return result;
   } catch (const Error& e) {

@@ -32,6 +32,8 @@ const char* ToString(Stage stage) {
       return "fine";
     case Stage::kEvaluate:
       return "evaluate";
+    case Stage::kInspect:
+      return "inspect";
   }
   return "?";
 }
@@ -74,6 +76,13 @@ void ValidateOptions(const RegistrationOptions& o) {
   o.hypotheses.Validate();
   if (o.sensor_position)
     Require(o.sensor_position->allFinite(), "sensor_position has non-finite entries");
+  if (o.inspection) {
+    try {
+      ValidateInspectionSettings(*o.inspection);
+    } catch (const Error& e) {
+      Require(false, e.what());
+    }
+  }
   if (o.initial_guess) {
     const Eigen::Matrix4d& g = *o.initial_guess;
     Require(g.allFinite(), "initial_guess has non-finite entries");

@@ -4,7 +4,11 @@
 // what is wrong with it (missing, truncated, unknown format, no vertices,
 // non-finite values where they are not allowed).
 
+#include <array>
+#include <cstdint>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "r3pm/common/types.h"
 
@@ -29,6 +33,19 @@ enum class PlyEncoding { kAscii, kBinaryLittleEndian };
 
 // Writes x,y,z (+ nx,ny,nz when present) as float32.
 void WritePly(const std::filesystem::path& path, const PointCloud& cloud,
+              PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian);
+// What a point may carry besides x,y,z: one named float property (e.g. an
+// inspection's "deviation") and an RGB colour (red, green, blue as uchar, the
+// names viewers such as MeshLab and CloudCompare show). Each is empty or has one
+// entry per point.
+struct PlyPointExtras {
+  std::string scalar_name;
+  std::vector<float> scalar;
+  std::vector<std::array<uint8_t, 3>> colours;
+};
+// Writes x,y,z, then the scalar, then the colour. Throws kInvalidArgument when a
+// list's length is not the point count or the scalar has no valid name.
+void WritePly(const std::filesystem::path& path, const Points& points, const PlyPointExtras& extras,
               PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian);
 // Writes vertices and triangle faces.
 void WritePly(const std::filesystem::path& path, const TriangleMesh& mesh,

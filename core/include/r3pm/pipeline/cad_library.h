@@ -11,10 +11,12 @@
 #include <vector>
 
 #include "r3pm/common/types.h"
+#include "r3pm/common/units.h"
 #include "r3pm/geometry/face_orientations.h"
 #include "r3pm/geometry/kdtree.h"
 #include "r3pm/geometry/self_symmetry.h"
-#include "r3pm/pipeline/units.h"
+#include "r3pm/geometry/shape_signature.h"
+#include "r3pm/inspection/surface_distance.h"
 #include "r3pm/refine/fine_registration.h"
 
 namespace r3pm {
@@ -68,6 +70,11 @@ struct CadModel {
   // on the fine sample): a registration is determined only up to them. Empty
   // transforms when the sample is too small (< 64 points) or degenerate to tell.
   SelfSymmetry symmetry;
+  // Shape statistics of the whole part and of its views (CAD units), which
+  // identification compares a scan with before registering any candidate.
+  ShapeSignature shape;
+  // The exact surface for inspection (inspection/surface_distance.h).
+  std::shared_ptr<const SurfaceDistance> surface;
 };
 
 // A problem with one file of a directory; the rest still loads.

@@ -1,8 +1,9 @@
 #pragma once
-// The registration pipeline of docs/ARCHITECTURE.md §2, steps 2-6: preprocess
+// The registration pipeline of docs/ARCHITECTURE.md §2, steps 2-7: preprocess
 // the scan, coarse alignment with R3PM-Net, hypotheses -> verification with
-// GICP, back to the scan's units, quality figures and the verdict. Thread-safe and stateless per
-// call: one Registrar serves every worker of a server.
+// GICP, back to the scan's units, quality figures and the verdict; on request the
+// inspection of the aligned scan. Thread-safe and stateless per call: one Registrar
+// serves every worker of a server.
 
 #include <chrono>
 #include <functional>
@@ -15,6 +16,7 @@
 #include "r3pm/geometry/preprocess.h"
 #include "r3pm/hypotheses/search.h"
 #include "r3pm/hypotheses/settings.h"
+#include "r3pm/inspection/inspection.h"
 #include "r3pm/metrics/metrics.h"
 #include "r3pm/net/r3pm_net.h"
 #include "r3pm/pipeline/cad_library.h"
@@ -48,13 +50,16 @@ struct RegistrationOptions {
   std::optional<Eigen::Vector3d> sensor_position;
   // When the answer is no longer wanted: caps the hypotheses' budget.
   std::optional<std::chrono::steady_clock::time_point> deadline;
+  // Step 7: every scan point's deviation from the CAD surface at the final pose
+  // (inspection/inspection.h). Absent: no inspection, and it costs nothing.
+  std::optional<InspectionSettings> inspection;
   int threads = 1;  // explicit thread budget of this call
 };
 
 // Throws r3pm::Error (kInvalidArgument) naming the first option out of range.
 void ValidateOptions(const RegistrationOptions& options);
 
-enum class Stage { kPreprocess, kCoarse, kHypotheses, kFine, kEvaluate };
+enum class Stage { kPreprocess, kCoarse, kHypotheses, kFine, kEvaluate, kInspect };
 const char* ToString(Stage stage);
 
 // Called before each stage, and again before every GICP run of the hypotheses
@@ -63,9 +68,10 @@ const char* ToString(Stage stage);
 using StageHook = std::function<void(Stage)>;
 
 struct StageTimes {
-  // hypotheses: proposing and probing starts; fine: the finalists' full refinement and score.
+  // hypotheses: proposing and probing starts; fine: the finalists' full refinement and score;
+  // inspect: 0 when the request asked for no inspection.
   double preprocess_ms = 0, coarse_ms = 0, hypotheses_ms = 0, fine_ms = 0, evaluate_ms = 0,
-         total_ms = 0;
+         inspect_ms = 0, total_ms = 0;
 };
 
 struct RegistrationResult {
@@ -97,6 +103,8 @@ struct RegistrationResult {
     double verification_tolerance = 0;  // scan units: the score's tau (adapted to the noise)
     double scan_noise = 0;              // scan units: EstimateScanNoise's sigma
   } record;
+  // The deviations from the CAD surface, when options.inspection asked for them.
+  std::optional<InspectionReport> inspection;
 };
 
 // The fewest valid scan points a request may have: GICP fits each point's

@@ -1,4 +1,4 @@
-#include "r3pm/pipeline/units.h"
+#include "r3pm/common/units.h"
 
 #include <algorithm>
 #include <cctype>

@@ -1,5 +1,6 @@
 #pragma once
-// An axis-aligned box of 12 triangles, outward-facing: the simulators' test part.
+// An axis-aligned box of 12 triangles, outward-facing: the simulators' and the
+// inspection's test part.
 
 #include "r3pm/common/types.h"
 
@@ -20,6 +21,11 @@ inline TriangleMesh BoxMesh(const Eigen::Vector3f& centre, const Eigen::Vector3f
     mesh.faces.col(2 * q + 1) = Eigen::Vector3i(quads[q][0], quads[q][2], quads[q][3]);
   }
   return mesh;
+}
+
+// The box with corners lo and hi.
+inline TriangleMesh BoxSpanning(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+  return BoxMesh(0.5f * (lo + hi), hi - lo);
 }
 
 }  // namespace r3pm::testing
