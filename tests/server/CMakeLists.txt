@@ -45,4 +45,28 @@ target_compile_definitions(test_server PRIVATE
   R3PM_PYTHON_PATH="${R3PM_PYTHON_STUB_DIR}:${CMAKE_SOURCE_DIR}/client/python")
 add_test(NAME test_server COMMAND test_server)
 set_tests_properties(test_server PROPERTIES TIMEOUT 240 LABELS server)
+
+# The request suites once more against the r3pm-server binary (a child process
+# with the in-process server's settings as flags): every bad input of the
+# matrix, the limits, identification and inspection, as operators run it.
+set(_binary_suites errors_test.cpp upload_limits_test.cpp identification_test.cpp inspection_test.cpp
+                   registration_test.cpp test_world.cpp process.cpp)
+list(TRANSFORM _binary_suites PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+add_executable(test_server_binary ${_binary_suites})
+get_target_property(_includes test_server INCLUDE_DIRECTORIES)
+get_target_property(_links test_server LINK_LIBRARIES)
+get_target_property(_definitions test_server COMPILE_DEFINITIONS)
+target_include_directories(test_server_binary PRIVATE ${_includes})
+target_link_libraries(test_server_binary PRIVATE ${_links})
+target_compile_definitions(test_server_binary PRIVATE ${_definitions} R3PM_TEST_SERVER_BINARY_MODE=1)
+add_dependencies(test_server_binary r3pm-server r3pm-client)
+if(TARGET r3pm_test_reflection_headers)
+  add_dependencies(test_server_binary r3pm_test_reflection_headers)
+  target_include_directories(test_server_binary SYSTEM PRIVATE ${_root})
+endif()
+if(R3PM_PYTHON_STUB_DIR)
+  add_dependencies(test_server_binary r3pm_python_stubs)
+endif()
+add_test(NAME test_server_binary COMMAND test_server_binary)
+set_tests_properties(test_server_binary PROPERTIES TIMEOUT 240 LABELS server)
 r3pm_scale_test_timeouts()

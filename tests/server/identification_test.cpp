@@ -145,6 +145,7 @@ TEST(Identification, OtherPartsLeaveTheScanUnknown) {
   EXPECT_EQ(ids, (std::set<std::string>{"flange", "shaft"}));
 }
 
+#ifndef R3PM_TEST_SERVER_BINARY_MODE  // reads the in-process server's log
 TEST(Identification, TheCallIsCountedAndLogged) {
   const auto scrape = [] {
     return MetricsScrape(HttpGet(SharedServer().metrics_port(), "/metrics"));
@@ -188,6 +189,7 @@ TEST(Identification, TheCallIsCountedAndLogged) {
   EXPECT_THAT(refused, HasSubstr("NOT_FOUND")) << log;
   EXPECT_THAT(refused, HasSubstr("turbine_blade"));
 }
+#endif
 
 class IdentificationErrors : public ::testing::Test {
  protected:

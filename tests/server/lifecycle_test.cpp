@@ -78,7 +78,10 @@ TEST(Lifecycle, SigtermLetsInFlightRequestsFinishAndExitsZero) {
   ChildProcess server(
       {R3PM_SERVER_BINARY, "--address", address, "--metrics-address",
        "127.0.0.1:" + std::to_string(metrics_port), "--model", World().model_path.string(),
-       "--cad-dir", World().cad_dir.string(), "--workers", "2", "--log-format", "json"},
+       "--cad-dir", World().cad_dir.string(), "--workers", "2", "--log-format", "json",
+       // A grace no build runs out of (a sanitized one takes seconds per request):
+       // the test is that in-flight requests finish, not how fast.
+       "--shutdown-grace", "120"},
       World().dir / "sigterm-server.log");
   bool serving = false;
   for (int i = 0; i < 600 && !serving; ++i) {
@@ -125,7 +128,7 @@ TEST(Lifecycle, SigtermLetsInFlightRequestsFinishAndExitsZero) {
     const grpc::Status status = request.get();
     EXPECT_TRUE(status.ok()) << status.error_message();
   }
-  const std::optional<int> exit_code = server.Wait(std::chrono::seconds(20));
+  const std::optional<int> exit_code = server.Wait(std::chrono::seconds(150));
   ASSERT_TRUE(exit_code.has_value()) << "the server did not exit after SIGTERM";
   EXPECT_EQ(*exit_code, 0);
   // One JSON line per request, with its id and status.

@@ -1,10 +1,13 @@
 #include "test_world.h"
 
 #include <grpcpp/grpcpp.h>
+#include <signal.h>
 
 #include <map>
 #include <mutex>
 
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "process.h"
 #include "r3pm/geometry/sampling.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/io/transform_io.h"
@@ -32,8 +35,90 @@ const TriangleMesh& PartMesh(const std::string& name) {
   throw std::runtime_error("no Cranfield part named " + name);
 }
 
-std::unique_ptr<server::R3pmServer>& SharedServerSlot() {
-  static std::unique_ptr<server::R3pmServer> server;
+class InProcessServer final : public SharedServerPorts {
+ public:
+  InProcessServer() : server_(TestConfig()) {
+    server_.Start();
+    server_.LoadAssets();
+  }
+  int port() const override { return server_.port(); }
+  int metrics_port() const override { return server_.metrics_port(); }
+
+ private:
+  server::R3pmServer server_;
+};
+
+class BinaryServer final : public SharedServerPorts {
+ public:
+  BinaryServer() : port_(FreePort()), metrics_port_(FreePort()), process_(Arguments(), Log()) {
+    const std::string address = "127.0.0.1:" + std::to_string(port_);
+    auto health = grpc::health::v1::Health::NewStub(
+        grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+    for (int attempt = 0; attempt < 1200;
+         ++attempt) {  // up to 60 s (a sanitized build loads slowly)
+      grpc::ClientContext context;
+      context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(1));
+      grpc::health::v1::HealthCheckResponse response;
+      if (health->Check(&context, {}, &response).ok() &&
+          response.status() == grpc::health::v1::HealthCheckResponse::SERVING)
+        return;
+      if (process_.Wait(std::chrono::milliseconds(50)))
+        throw std::runtime_error("r3pm-server exited at start; see " + Log().string());
+    }
+    throw std::runtime_error("r3pm-server never became SERVING; see " + Log().string());
+  }
+  ~BinaryServer() override {
+    process_.Signal(SIGTERM);
+    process_.Wait(std::chrono::seconds(30));
+  }
+  int port() const override { return port_; }
+  int metrics_port() const override { return metrics_port_; }
+
+ private:
+  static std::filesystem::path Log() { return World().dir / "shared-server-binary.log"; }
+  // TestConfig() as the binary's flags.
+  std::vector<std::string> Arguments() const {
+    const server::ServerConfig c = TestConfig();
+    const auto seconds = [](std::chrono::milliseconds ms) {
+      return std::to_string(ms.count() / 1e3);
+    };
+    return {R3PM_SERVER_BINARY,
+            "--address",
+            "127.0.0.1:" + std::to_string(port_),
+            "--metrics-address",
+            "127.0.0.1:" + std::to_string(metrics_port_),
+            "--model",
+            c.model.string(),
+            "--cad-dir",
+            c.cad_dir.string(),
+            "--workers",
+            std::to_string(c.workers),
+            "--hypothesis-budget-ms",
+            std::to_string(c.hypothesis_budget_ms),
+            "--max-inflight",
+            std::to_string(c.max_inflight),
+            "--max-scan-points",
+            std::to_string(c.max_scan_points),
+            "--max-message-bytes",
+            std::to_string(c.max_message_bytes),
+            "--upload-idle-timeout",
+            seconds(kTestUploadIdleTimeout),
+            "--upload-time-limit",
+            seconds(kTestUploadTimeLimit),
+            "--max-uploads-per-peer",
+            std::to_string(c.max_uploads_per_peer),
+            "--shutdown-grace",
+            std::to_string(c.shutdown_grace_s),
+            "--log-format",
+            "json"};
+  }
+
+  int port_, metrics_port_;
+  ChildProcess process_;
+};
+
+std::unique_ptr<SharedServerPorts>& SharedServerSlot() {
+  static std::unique_ptr<SharedServerPorts> server;
   return server;
 }
 
@@ -43,12 +128,15 @@ class ServerEnvironment final : public ::testing::Environment {
   void SetUp() override {
     server::ConfigureLogging(server::LogFormat::kText, "warn");
     World();
-    auto& slot = SharedServerSlot();
-    slot = std::make_unique<server::R3pmServer>(TestConfig());
-    slot->Start();
-    slot->LoadAssets();
+#ifdef R3PM_TEST_SERVER_BINARY_MODE
+    SharedServerSlot() = std::make_unique<BinaryServer>();
+#else
+    SharedServerSlot() = std::make_unique<InProcessServer>();
+#endif
   }
-  void TearDown() override { SharedServerSlot().reset(); }
+  void TearDown() override {
+    SharedServerSlot().reset();
+  }
 };
 
 const auto* const kEnvironment = ::testing::AddGlobalTestEnvironment(new ServerEnvironment);
@@ -114,7 +202,7 @@ server::ServerConfig TestConfig() {
   return config;
 }
 
-server::R3pmServer& SharedServer() {
+const SharedServerPorts& SharedServer() {
   return *SharedServerSlot();
 }
 

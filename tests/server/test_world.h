@@ -43,8 +43,17 @@ inline constexpr std::chrono::milliseconds kTestUploadIdleTimeout{2000};
 inline constexpr std::chrono::milliseconds kTestUploadTimeLimit{6000};
 inline constexpr int kTestMaxUploadsPerPeer = 24;
 
-// The shared in-process server (started by the test environment).
-server::R3pmServer& SharedServer();
+// The shared server, started by the test environment: in-process (test_server),
+// or the r3pm-server binary run with TestConfig()'s settings as flags
+// (test_server_binary, R3PM_TEST_SERVER_BINARY_MODE), so that the request
+// suites also hold for the program operators deploy.
+class SharedServerPorts {
+ public:
+  virtual ~SharedServerPorts() = default;
+  virtual int port() const = 0;
+  virtual int metrics_port() const = 0;
+};
+const SharedServerPorts& SharedServer();
 std::string SharedAddress();
 std::unique_ptr<v1::Registration::Stub> NewStub(const std::string& address);
 
