@@ -28,6 +28,14 @@ const r3pm::CadModel& Cube() {
 
 }  // namespace
 
+// The CAD model is built before the first input: its load (shape signature,
+// symmetries) under the sanitizers takes seconds, which libFuzzer would
+// otherwise count as the first input's time and report as a timeout.
+extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
+  Cube();
+  return 0;
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   r3pm::v1::ScanHeader header;
   if (!header.ParseFromArray(data, static_cast<int>(size))) return 0;
