@@ -67,8 +67,9 @@ bool ScanAssembler::Add(const v1::ScanChunk& chunk) {
 PointCloud ScanAssembler::TakeCloud() {
   if (!has_header_) {
     throw RequestError(grpc::StatusCode::INVALID_ARGUMENT,
-                       "missing header: the scan ended before any message arrived (gRPC refuses a "
-                       "message over the server's size limit before it arrives)");
+                       "missing header: the scan ended before any message arrived (gRPC drops a "
+                       "message it cannot parse, e.g. a string field such as cad_id that is not "
+                       "valid UTF-8, or one over the server's size limit, before it arrives)");
   }
   const uint64_t n = points_received();
   if (n == 0) {

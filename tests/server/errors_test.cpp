@@ -78,6 +78,15 @@ TEST_F(RequestErrors, OverlongIdsAreInvalidArgumentNamingTheField) {
   EXPECT_LT(status.error_message().size(), 1000u);
 }
 
+TEST_F(RequestErrors, AnIdThatIsNotUtf8IsInvalidArgumentSayingSo) {
+  // proto3 strings must be UTF-8: the server's gRPC cannot parse the message
+  // and drops it, so the call ends without a header.
+  v1::ScanChunk chunk;
+  chunk.mutable_header()->set_cad_id("angle_bracket\xff\xfe");
+  chunk.set_points_xyz(Bytes(World().scan.points.leftCols(100)));
+  ExpectStatus(SendRaw({chunk}), grpc::StatusCode::INVALID_ARGUMENT, "not valid UTF-8");
+}
+
 TEST_F(RequestErrors, EmptyCadIdIsInvalidArgument) {
   ExpectStatus(Register(Header(""), World().scan.points), grpc::StatusCode::INVALID_ARGUMENT,
                "cad_id");
