@@ -11,6 +11,9 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET GLOBAL cairo)
 add_library(r3pm_report STATIC report/inspection_picture.cpp)
 target_include_directories(r3pm_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})  # "report/..."
 target_link_libraries(r3pm_report PRIVATE r3pm_flags PkgConfig::CAIRO PUBLIC r3pm_inspection)
+# Eigen's AVX-512 packet code inlined here: GCC 12's '__Y' false positive
+# (root CMakeLists.txt).
+r3pm_silence_gcc_avx512_false_positive(report/inspection_picture.cpp)
 
 file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(_srcs)
