@@ -47,11 +47,8 @@ class RequestErrors : public ::testing::Test {
  protected:
   // After every bad request a good one still succeeds.
   void TearDown() override {
-    const PointCloud small = MakeScan("square_peg", Eigen::Matrix4d::Identity(), 300, 1);
-    v1::ScanHeader header = Header("square_peg", "after-error");
-    header.mutable_options()->set_iterations(3);
-    header.mutable_options()->set_points(128);
-    const grpc::Status status = Register(header, small.points);
+    const QuickRequest good = AfterErrorRequest();
+    const grpc::Status status = Register(good.header, good.scan.points);
     EXPECT_TRUE(status.ok()) << "server stopped serving: " << status.error_message();
   }
   static void ExpectStatus(const grpc::Status& status, grpc::StatusCode code,

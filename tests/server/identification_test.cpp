@@ -195,12 +195,11 @@ class IdentificationErrors : public ::testing::Test {
  protected:
   // After every bad request a good one still succeeds.
   void TearDown() override {
-    const PointCloud small = MakeScan("square_peg", Eigen::Matrix4d::Identity(), 300, 1);
-    v1::ScanHeader header = IdentifyHeader({"square_peg"}, "after-error");
-    header.mutable_options()->set_iterations(3);
-    header.mutable_options()->set_points(128);
+    QuickRequest good = AfterErrorRequest();
+    good.header.clear_cad_id();  // IdentifyPart names the part itself
+    good.header.add_candidate_cad_ids("square_peg");
     v1::IdentificationResult result;
-    const grpc::Status status = Identify(header, small.points, &result);
+    const grpc::Status status = Identify(good.header, good.scan.points, &result);
     EXPECT_TRUE(status.ok()) << "server stopped serving: " << status.error_message();
   }
   static void ExpectStatus(const v1::ScanHeader& header, grpc::StatusCode code,

@@ -200,13 +200,10 @@ class InspectionErrors : public ::testing::Test {
  protected:
   // After every bad request a good one, inspected, still succeeds.
   void TearDown() override {
-    const PointCloud small = MakeScan("square_peg", Eigen::Matrix4d::Identity(), 300, 1);
-    v1::ScanHeader header = Header("square_peg", "after-error");
-    header.mutable_options()->set_iterations(3);
-    header.mutable_options()->set_points(128);
-    header.mutable_options()->mutable_inspection();
+    QuickRequest good = AfterErrorRequest();
+    good.header.mutable_options()->mutable_inspection();
     v1::RegistrationResult result;
-    const grpc::Status status = Register(header, small.points, &result);
+    const grpc::Status status = Register(good.header, good.scan.points, &result);
     EXPECT_TRUE(status.ok()) << "server stopped serving: " << status.error_message();
     EXPECT_TRUE(result.has_inspection());
   }

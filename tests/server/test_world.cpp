@@ -223,6 +223,15 @@ v1::ScanHeader Header(const std::string& cad_id, const std::string& request_id, 
   return header;
 }
 
+QuickRequest AfterErrorRequest() {
+  QuickRequest request;
+  request.scan = MakeScan("square_peg", Eigen::Matrix4d::Identity(), 300, 1);
+  request.header = Header("square_peg", "after-error");
+  request.header.mutable_options()->set_iterations(3);
+  request.header.mutable_options()->set_points(128);
+  return request;
+}
+
 RegistrationResult OfflineResult(const PointCloud& scan, const std::string& cad_id, uint64_t seed) {
   RegistrationOptions options;
   options.seed = seed;

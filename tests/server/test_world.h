@@ -63,6 +63,15 @@ PointCloud MakeScan(const std::string& part, const Eigen::Matrix4d& pose, Eigen:
 v1::ScanHeader Header(const std::string& cad_id, const std::string& request_id = "",
                       uint64_t seed = 0);
 
+// What the request suites send after each bad request, to show the server still
+// serves: a 300-point scan of the square peg and a header ("after-error") for a
+// quick registration (3 iterations, 128 points).
+struct QuickRequest {
+  v1::ScanHeader header;
+  PointCloud scan;
+};
+QuickRequest AfterErrorRequest();
+
 // The offline result for the sample scan with the server's default options.
 RegistrationResult OfflineResult(const PointCloud& scan, const std::string& cad_id, uint64_t seed);
 
