@@ -10,24 +10,25 @@
 
 namespace r3pm::bench {
 
-// Distances in the target's unit-sphere units.
+// Lengths are multiples of the voxel, itself a fraction of the target's
+// bounding-box diagonal, as in Open3D's recipe (open3d_baselines.h).
 struct FpfhSettings {
-  Eigen::Index points = 1024;         // random subsample of each side the features are built on
-  int normal_neighbors = 15;          // k-nearest normals (robust to uneven density)
-  double feature_radius = 0.25;       // FPFH support, about 5 point spacings at 1024 points
+  double voxel_fraction = 0.05;       // voxel grid of both sides (centroid per voxel)
+  double normal_radius = 2;           // normals from the neighbours within 2 voxels
+  double feature_radius = 5;          // FPFH support
   int max_iterations = 10000;         // RANSAC hypotheses
   int samples = 3;                    // correspondences per hypothesis
   int correspondence_randomness = 3;  // pick among this many nearest features
   double similarity = 0.9;            // edge-length ratio of the pre-rejection test
-  double inlier_distance = 0.05;      // inlier threshold of the consensus
+  double inlier_distance = 1.5;       // inlier threshold of the consensus
   double inlier_fraction = 0.25;      // a hypothesis must explain this share of the source
 };
 
 // The CAD side's features, computed once per model as a deployment would.
 class FpfhTarget {
  public:
-  static std::shared_ptr<const FpfhTarget> Build(const Points& target, const FpfhSettings& settings,
-                                                 uint64_t seed);
+  static std::shared_ptr<const FpfhTarget> Build(const Points& target,
+                                                 const FpfhSettings& settings);
   ~FpfhTarget();
   struct Impl;
   const Impl& impl() const { return *impl_; }
@@ -40,7 +41,7 @@ class FpfhTarget {
 struct FpfhResult {
   Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // source -> target
   bool found = false;      // RANSAC returned a hypothesis that passed its tests
-  double features_ms = 0;  // source normals + FPFH
+  double features_ms = 0;  // source downsampling, normals and FPFH
   double ransac_ms = 0;
 };
 

@@ -2,11 +2,14 @@
 // the same pairs in one process (ARCHITECTURE §6).
 //   r3pm-bench --protocol p1|p1-partial|p2|p3 --data DIR|MANIFEST|generated[:FIRST[:COUNT]]
 //              [--limit N] [--seeds S] [--methods LIST] [--threads T] [--json FILE] [--markdown
-//              FILE]
+//              FILE] [--export-pairs DIR]
 //   r3pm-bench --protocol identification --data models/cad [--library-sizes 10,30,100]
 //              [--queries N] [--unknown-queries M] [--shortlist K] [--identify-budget-ms B]
 //              [--identify-accept-score A] [--library-first-seed S] [--unknown-first-seed S]
 //              [--threads T] [--json FILE] [--markdown FILE]
+//   r3pm-bench --protocol inspection --data generated:FIRST:COUNT [--defects LIST] [--noise-mm S]
+//              [--views V] [--inspection-tolerance T] [--rotation DEG] [--json FILE] [--markdown
+//              FILE]
 // Exit 0 after a complete run, 2 on bad arguments or unreadable data.
 
 #include <CLI/CLI.hpp>
@@ -17,6 +20,7 @@
 #include <sstream>
 
 #include "bench/identification.h"
+#include "bench/inspection_check.h"
 #include "bench/methods.h"
 #include "bench/p3_manifest.h"
 #include "bench/report.h"
@@ -103,6 +107,52 @@ void DumpPair(const std::filesystem::path& dir, const BenchPair& pair,
   write("aligned.ply", TransformPoints(estimate, pair.source));
 }
 
+std::vector<double> RowMajor(const Eigen::Matrix4d& m) {
+  std::vector<double> out;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) out.push_back(m(r, c));
+  return out;
+}
+
+// Every pair as PLY and every method's estimate, for a reference run of the same
+// pairs elsewhere (bench/calibration/open3d_reference.py).
+class PairExport {
+ public:
+  explicit PairExport(std::filesystem::path dir) : dir_(std::move(dir)) {}
+  void Add(size_t index, const BenchPair& pair, uint64_t seed) {
+    std::ostringstream name;
+    name << "pair-" << std::setw(4) << std::setfill('0') << index;
+    const std::filesystem::path dir = dir_ / name.str();
+    std::filesystem::create_directories(dir);
+    for (const auto& [file, points] :
+         {std::pair{"source.ply", &pair.source}, std::pair{"target.ply", &pair.target}}) {
+      PointCloud c;
+      c.points = *points;
+      WritePly(dir / file, c);
+    }
+    nlohmann::ordered_json ground_truth = nlohmann::ordered_json::array();
+    for (const auto& t : pair.ground_truth) ground_truth.push_back(RowMajor(t));
+    pairs_.push_back({{"dir", name.str()},
+                      {"name", pair.name},
+                      {"seed", seed},
+                      {"open3d_seed", Open3dSeed(seed)},
+                      {"ground_truth", ground_truth},
+                      {"estimates", nlohmann::ordered_json::object()}});
+  }
+  void Estimate(Method method, const MethodRun& run) {
+    pairs_.back()["estimates"][ToString(method)] = RowMajor(run.transform);
+  }
+  void Write(const std::string& command) const {
+    std::ofstream out(dir_ / "pairs.json");
+    out << nlohmann::ordered_json{{"command", command}, {"pairs", pairs_}}.dump(1) << "\n";
+    if (!out) throw Error(ErrorCode::kInternal, "cannot write " + (dir_ / "pairs.json").string());
+  }
+
+ private:
+  std::filesystem::path dir_;
+  nlohmann::ordered_json pairs_ = nlohmann::ordered_json::array();
+};
+
 std::string CommandLine(int argc, char** argv) {
   std::string s;
   for (int i = 0; i < argc; ++i) s += (i ? " " : "") + std::string(argv[i]);
@@ -124,9 +174,11 @@ int main(int argc, char** argv) {
          "--protocol", protocol,
          "p1 | p1-partial | p2 | p3 | p4 (a simulated depth-camera frame at any pose; --rotation "
          "does not apply) | identification (which part: depth-camera frames against libraries "
-         "of the bundled parts in --data plus procedural ones)")
+         "of the bundled parts in --data plus procedural ones) | inspection (parts with known "
+         "defects, --data generated:FIRST:COUNT, scanned, registered and inspected)")
       ->required()
-      ->check(CLI::IsMember({"p1", "p1-partial", "p2", "p3", "p4", "identification"}));
+      ->check(
+          CLI::IsMember({"p1", "p1-partial", "p2", "p3", "p4", "identification", "inspection"}));
   app.add_option("--data", data,
                  "Mesh / point-file directory (p1, p1-partial, p2, p4), a P3 manifest, or "
                  "generated[:FIRST[:COUNT]]")
@@ -138,7 +190,10 @@ int main(int argc, char** argv) {
   app.add_option("--seeds", seeds, "Seeds 1..S: one pass over the shapes each")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
-  app.add_option("--methods", methods_text, "Comma-separated methods")->capture_default_str();
+  app.add_option("--methods", methods_text,
+                 "Comma-separated methods; also open3d-ransac+icp@V and open3d-fgr+icp@V for V "
+                 "0.05, 0.025")
+      ->capture_default_str();
   app.add_option("--threads", threads, "Thread budget of each registration")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
@@ -154,6 +209,11 @@ int main(int argc, char** argv) {
   int fpfh_iterations = MethodSettings{}.fpfh.max_iterations;
   app.add_option("--fpfh-iterations", fpfh_iterations, "RANSAC hypotheses of fpfh+gicp")
       ->check(CLI::Range(1, 10'000'000))
+      ->capture_default_str();
+  double fpfh_voxel = MethodSettings{}.fpfh.voxel_fraction;
+  app.add_option("--fpfh-voxel", fpfh_voxel,
+                 "Voxel of fpfh+gicp, a fraction of the target's bounding-box diagonal")
+      ->check(CLI::Range(0.001, 0.5))
       ->capture_default_str();
   cli::HypothesisFlags hypotheses;
   hypotheses.Add(app);
@@ -198,10 +258,27 @@ int main(int argc, char** argv) {
   app.add_option("--unknown-first-seed", identification.unknown_first_seed,
                  "identification: procedural seed of the first part in no library")
       ->capture_default_str();
+  InspectionCheckSettings inspection_check;
+  std::string defects_text = "none,shifted_face,missing_hole,bent_flange";
+  app.add_option("--defects", defects_text, "inspection: defects checked, comma-separated")
+      ->capture_default_str();
+  app.add_option("--noise-mm", inspection_check.noise_mm, "inspection: the scanner's depth noise")
+      ->check(CLI::Range(0.0, 5.0))
+      ->capture_default_str();
+  app.add_option("--views", inspection_check.views, "inspection: scanner views from above")
+      ->check(CLI::Range(1, 16))
+      ->capture_default_str();
+  app.add_option("--inspection-tolerance", inspection_check.tolerance,
+                 "inspection: a point is out of tolerance beyond this, mm")
+      ->check(CLI::Range(0.001, 10.0))
+      ->capture_default_str();
   app.add_option("--json", json_path, "Write the JSON report here");
   app.add_option("--markdown", md_path, "Write the Markdown table here");
   app.add_option("--dump", dump_dir,
                  "Write the first pair (source, target, r3pm+gicp result) as PLY here");
+  std::string export_dir;
+  app.add_option("--export-pairs", export_dir,
+                 "Write every pair as PLY and each method's estimate (pairs.json) here");
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -222,6 +299,8 @@ int main(int argc, char** argv) {
     settings.r3pm.points = points;
     settings.r3pm.iterations = iterations;
     settings.fpfh.max_iterations = fpfh_iterations;
+    settings.fpfh.voxel_fraction = fpfh_voxel;
+    settings.open3d.threads = threads;
     settings.r3pm.hypotheses = hypotheses.Resolve();
     ValidateOptions(settings.r3pm);
 
@@ -251,6 +330,36 @@ int main(int argc, char** argv) {
       }
       return 0;
     }
+    if (protocol == "inspection") {
+      int count = 0;
+      if (!ParseGenerated(data, &inspection_check.first_seed, &count))
+        throw Error(ErrorCode::kInvalidArgument,
+                    "--protocol inspection: --data must be generated[:FIRST[:COUNT]]");
+      inspection_check.parts = count;
+      inspection_check.defects.clear();
+      for (const std::string& d : SplitList(defects_text))
+        inspection_check.defects.push_back(PartDefectFromString(d));
+      std::sort(inspection_check.defects.begin(), inspection_check.defects.end());
+      inspection_check.max_rotation_deg = rotation;
+      inspection_check.registration = settings.r3pm;
+      inspection_check.build_threads = threads;
+      const InspectionCheckReport report =
+          RunInspectionCheck(inspection_check, registrar, loaded.net.get());
+      const std::string command = CommandLine(argc, argv);
+      const std::string markdown = ToMarkdown(report, inspection_check, command);
+      std::cout << markdown;
+      if (!json_path.empty()) {
+        std::ofstream out(json_path);
+        out << ToJson(report, inspection_check, command).dump(1) << "\n";
+        if (!out) throw Error(ErrorCode::kInternal, "cannot write " + json_path);
+      }
+      if (!md_path.empty()) {
+        std::ofstream out(md_path);
+        out << markdown;
+        if (!out) throw Error(ErrorCode::kInternal, "cannot write " + md_path);
+      }
+      return 0;
+    }
     std::vector<uint64_t> seed_list;
     for (int s = 1; s <= seeds; ++s) seed_list.push_back(static_cast<uint64_t>(s));
     const std::vector<BenchPair> pairs = BuildPairs(protocol, data, classes, seed_list, limit,
@@ -262,15 +371,19 @@ int main(int argc, char** argv) {
     NetWorkspace workspace;
     const auto bench_start = std::chrono::steady_clock::now();
     std::optional<PreparedTarget> previous;  // the wrong part of --wrong-part, and its shape
+    std::optional<PairExport> exported;
+    if (!export_dir.empty()) exported.emplace(export_dir);
     std::string previous_shape;
     for (size_t i = 0; i < pairs.size(); ++i) {
       const BenchPair& pair = pairs[i];
       PreparedTarget target = PrepareTarget(pair, ordered, loaded.net.get(), settings);
       const TruthFit truth = GroundTruthFit(pair, target.tree);
+      if (exported) exported->Add(i, pair, PairSeed(0, i));
       for (Method m : ordered) {
         const MethodRun run =
             RunMethod(m, pair, target, registrar, settings, workspace, PairSeed(0, i));
         scores.push_back(ScorePair(pair, target.tree, truth, run, m));
+        if (exported) exported->Estimate(m, run);
         if (wrong_part && previous && previous->cad && previous_shape != pair.shape &&
             (m == Method::kR3pm || m == Method::kR3pmGicp)) {
           const MethodRun other =
@@ -317,6 +430,7 @@ int main(int argc, char** argv) {
     info.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const std::string markdown = ToMarkdown(info, reports);
     std::cout << markdown;
+    if (exported) exported->Write(info.command);
     if (!json_path.empty()) {
       std::ofstream out(json_path);
       out << ToJson(info, reports, scores).dump(1) << "\n";

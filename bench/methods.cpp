@@ -1,5 +1,7 @@
 #include "bench/methods.h"
 
+#include <optional>
+
 #include "r3pm/common/error.h"
 #include "r3pm/common/stopwatch.h"
 #include "r3pm/geometry/sampling.h"
@@ -7,8 +9,36 @@
 namespace r3pm::bench {
 namespace {
 
-constexpr Method kMethods[] = {Method::kR3pm, Method::kR3pmGicp, Method::kIcp, Method::kGicp,
-                               Method::kFpfhGicp};
+constexpr Method kMethods[] = {Method::kR3pm,
+                               Method::kR3pmGicp,
+                               Method::kIcp,
+                               Method::kGicp,
+                               Method::kFpfhGicp,
+                               Method::kOpen3dRansac050,
+                               Method::kOpen3dRansac025,
+                               Method::kOpen3dFgr050,
+                               Method::kOpen3dFgr025};
+
+// The open3d methods: which global step, at which voxel (of the target's diagonal).
+struct Open3dVariant {
+  Open3dGlobal global;
+  double voxel_fraction;
+};
+
+std::optional<Open3dVariant> Open3dVariantOf(Method m) {
+  switch (m) {
+    case Method::kOpen3dRansac050:
+      return Open3dVariant{Open3dGlobal::kRansac, 0.05};
+    case Method::kOpen3dRansac025:
+      return Open3dVariant{Open3dGlobal::kRansac, 0.025};
+    case Method::kOpen3dFgr050:
+      return Open3dVariant{Open3dGlobal::kFgr, 0.05};
+    case Method::kOpen3dFgr025:
+      return Open3dVariant{Open3dGlobal::kFgr, 0.025};
+    default:
+      return std::nullopt;
+  }
+}
 
 Points Subsample(const Points& points, Eigen::Index n, uint64_t seed) {
   if (points.cols() <= n) return points;
@@ -85,6 +115,19 @@ MethodRun RunFpfhGicp(const BenchPair& pair, const PreparedTarget& target,
   return run;
 }
 
+MethodRun RunOpen3d(const Open3dVariant& variant, const BenchPair& pair,
+                    const PreparedTarget& target, const MethodSettings& settings, uint64_t seed) {
+  Stopwatch watch;
+  const Open3dResult r =
+      Open3dRegister(variant.global, pair.source, *target.open3d.at(variant.voxel_fraction),
+                     settings.open3d, seed);
+  MethodRun run;
+  run.transform = r.transform;
+  run.total_ms = watch.ElapsedMs();
+  run.stages = {{"features", r.features_ms}, {"global", r.global_ms}, {"icp", r.icp_ms}};
+  return run;
+}
+
 }  // namespace
 
 const char* ToString(Method method) {
@@ -99,15 +142,25 @@ const char* ToString(Method method) {
       return "gicp";
     case Method::kFpfhGicp:
       return "fpfh+gicp";
+    case Method::kOpen3dRansac050:
+      return "open3d-ransac+icp@0.05";
+    case Method::kOpen3dRansac025:
+      return "open3d-ransac+icp@0.025";
+    case Method::kOpen3dFgr050:
+      return "open3d-fgr+icp@0.05";
+    case Method::kOpen3dFgr025:
+      return "open3d-fgr+icp@0.025";
   }
   return "?";
 }
 
 Method MethodFromString(const std::string& text) {
-  for (const Method m : kMethods)
+  std::string known;
+  for (const Method m : kMethods) {
     if (text == ToString(m)) return m;
-  throw Error(ErrorCode::kInvalidArgument,
-              "unknown method '" + text + "' (known: r3pm, r3pm+gicp, icp, gicp, fpfh+gicp)");
+    known += (known.empty() ? "" : ", ") + std::string(ToString(m));
+  }
+  throw Error(ErrorCode::kInvalidArgument, "unknown method '" + text + "' (known: " + known + ")");
 }
 
 std::vector<Method> AllMethods() {
@@ -134,7 +187,12 @@ PreparedTarget PrepareTarget(const BenchPair& pair, const std::vector<Method>& m
       Uses(methods, Method::kGicp))
     t.fine = FineTarget::Build(Subsample(pair.target, settings.fine_target_points, 0),
                                settings.r3pm.fine);
-  if (Uses(methods, Method::kFpfhGicp)) t.fpfh = FpfhTarget::Build(pair.target, settings.fpfh, 0);
+  if (Uses(methods, Method::kFpfhGicp)) t.fpfh = FpfhTarget::Build(pair.target, settings.fpfh);
+  for (const Method m : methods)
+    if (const auto variant = Open3dVariantOf(m);
+        variant && !t.open3d.contains(variant->voxel_fraction))
+      t.open3d[variant->voxel_fraction] =
+          Open3dTarget::Build(pair.target, variant->voxel_fraction, settings.open3d);
   return t;
 }
 
@@ -153,6 +211,11 @@ MethodRun RunMethod(Method method, const BenchPair& pair, const PreparedTarget& 
         return RunFromIdentity(FineMethod::kGicp, pair, target, settings, seed);
       case Method::kFpfhGicp:
         return RunFpfhGicp(pair, target, settings, seed);
+      case Method::kOpen3dRansac050:
+      case Method::kOpen3dRansac025:
+      case Method::kOpen3dFgr050:
+      case Method::kOpen3dFgr025:
+        return RunOpen3d(*Open3dVariantOf(method), pair, target, settings, seed);
     }
   } catch (const std::exception& e) {
     MethodRun failed;

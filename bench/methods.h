@@ -3,23 +3,41 @@
 //   r3pm        R3PM-Net alone (the product with refinement off)
 //   r3pm+gicp   the product: R3PM-Net, then GICP
 //   icp, gicp   PCL ICP / GICP from the identity pose
-//   fpfh+gicp   FPFH + SampleConsensusPrerejective, then the product's GICP
+//   fpfh+gicp   PCL FPFH + SampleConsensusPrerejective on voxel-downsampled
+//               clouds, then the product's GICP
+//   open3d-ransac+icp@V, open3d-fgr+icp@V
+//               Open3D's tutorial recipe: FPFH, RANSAC on feature matches or Fast
+//               Global Registration, point-to-plane ICP, on clouds downsampled with
+//               a voxel of V times the target's bounding-box diagonal (V = 0.05,
+//               0.025)
 // Work that depends only on the CAD side (network features, GICP covariances,
 // FPFH of the model) is done before the clock starts, as a deployment does once
 // per model.
 
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "bench/bench_pair.h"
 #include "bench/fpfh_ransac.h"
+#include "bench/open3d_baselines.h"
 #include "r3pm/geometry/kdtree.h"
 #include "r3pm/pipeline/registrar.h"
 
 namespace r3pm::bench {
 
-enum class Method { kR3pm, kR3pmGicp, kIcp, kGicp, kFpfhGicp };
+enum class Method {
+  kR3pm,
+  kR3pmGicp,
+  kIcp,
+  kGicp,
+  kFpfhGicp,
+  kOpen3dRansac050,  // open3d-ransac+icp@0.05
+  kOpen3dRansac025,  // open3d-ransac+icp@0.025
+  kOpen3dFgr050,     // open3d-fgr+icp@0.05
+  kOpen3dFgr025,     // open3d-fgr+icp@0.025
+};
 const char* ToString(Method method);
 Method MethodFromString(const std::string& text);  // throws naming the known methods
 std::vector<Method> AllMethods();
@@ -37,6 +55,7 @@ struct MethodSettings {
   Eigen::Index baseline_points = 2048;  // source points given to icp / gicp / fpfh+gicp
   Eigen::Index fine_target_points = 4096;
   FpfhSettings fpfh;
+  Open3dSettings open3d;
 };
 
 // The CAD side of one pair.
@@ -44,7 +63,9 @@ struct PreparedTarget {
   std::shared_ptr<const CadModel> cad;     // for r3pm (network features cached)
   std::shared_ptr<const FineTarget> fine;  // GICP/ICP target (covariances cached)
   std::shared_ptr<const FpfhTarget> fpfh;  // only when fpfh+gicp runs
-  KdTree tree;                             // on the full target, for the scores
+  // By voxel fraction, for the open3d methods that run (two share each).
+  std::map<double, std::shared_ptr<const Open3dTarget>> open3d;
+  KdTree tree;  // on the full target, for the scores
 };
 
 PreparedTarget PrepareTarget(const BenchPair& pair, const std::vector<Method>& methods,

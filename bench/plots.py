@@ -15,7 +15,8 @@ import matplotlib
 matplotlib.use("Agg")  # no display on servers and CI
 import matplotlib.pyplot as plt  # noqa: E402
 
-ORDER = ["r3pm", "r3pm+gicp", "icp", "gicp", "fpfh+gicp", "open3d-ransac+icp"]
+ORDER = ["r3pm", "r3pm+gicp", "icp", "gicp", "fpfh+gicp", "open3d-ransac+icp@0.05", "open3d-ransac+icp@0.025",
+         "open3d-fgr+icp@0.05", "open3d-fgr+icp@0.025"]
 
 
 def load(paths):

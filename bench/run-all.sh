@@ -36,6 +36,7 @@ if [[ -d ../shared/data/stanford_bunny ]]; then
 else
   echo "run-all: ../shared/data/stanford_bunny not present: P3 skipped" >&2
 fi
+run inspection --protocol inspection --data generated:9000000:5  # parts with known defects
 for n in 256 1024; do  # the time-vs-points plot; 512 is the P2-45 run above
   run "p2-45-n$n" --protocol p2 --data generated:2000000:100 --points "$n" --methods r3pm,r3pm+gicp
 done

@@ -3,7 +3,7 @@
 # Idempotent and non-interactive; the single source of the package list (README,
 # .ci/run and the Dockerfile call it).
 #   scripts/install-deps.sh               everything: build, tests, trainer (libtorch)
-#   scripts/install-deps.sh --no-trainer  without libtorch (server images)
+#   scripts/install-deps.sh --no-trainer  without libtorch and Open3D (server images)
 set -euo pipefail
 
 packages=(
@@ -18,9 +18,10 @@ packages=(
   python3-numpy python3-venv python3-pip python3-setuptools python3-wheel  # the Python client as a package
 )
 # libtorch is only for r3pm-train; a real BLAS makes it ~30x faster (TOOLCHAIN.md).
-# matplotlib draws the benchmark plots. Server images need neither.
+# matplotlib draws the benchmark plots; Open3D is r3pm-bench's baselines. Server
+# images need none of them.
 if [[ "${1:-}" != "--no-trainer" ]]; then
-  packages+=(libtorch-dev libopenblas0-openmp python3-matplotlib)
+  packages+=(libtorch-dev libopenblas0-openmp python3-matplotlib libopen3d-dev)
 fi
 # Node.js (18 on Debian 12) runs the Node client's test and deploy/'s schema
 # checks; server images need neither. Only where no node is on PATH: another

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """r3pm-bench as a user runs it: a tiny P2 run on generated parts writes a JSON
-report with the documented keys and a Markdown table, a tiny P4 run too; bad
-arguments exit 2."""
+report with the documented keys and a Markdown table, a tiny P4 run too, the
+Open3D baselines with --export-pairs on one P1 pair; bad arguments exit 2."""
 import json
 import subprocess
 import sys
@@ -44,6 +44,23 @@ with tempfile.TemporaryDirectory() as tmp:
     report = json.loads(out4.read_text())
     assert report["protocol"] == "p4" and report["pairs"] == 2, report
     assert "any pose" in md4.read_text(), md4.read_text()
+
+    # The Open3D baselines, and every pair exported with each method's estimate.
+    out1, export = Path(tmp) / "p1.json", Path(tmp) / "pairs"
+    run = subprocess.run([bench, "--protocol", "p1", "--data", "generated:2000002:1", "--methods",
+                          "open3d-fgr+icp@0.05,open3d-ransac+icp@0.025", "--json", str(out1),
+                          "--export-pairs", str(export)], capture_output=True, text=True, timeout=280)
+    assert run.returncode == 0, run.stderr
+    report = json.loads(out1.read_text())
+    assert list(report["methods"]) == ["open3d-ransac+icp@0.025", "open3d-fgr+icp@0.05"], list(report["methods"])
+    for name, m in report["methods"].items():
+        assert set(m["stage_ms"]) == {"features", "global", "icp"}, (name, m["stage_ms"])
+    exported = json.loads((export / "pairs.json").read_text())
+    [pair] = exported["pairs"]
+    assert sorted(pair["estimates"]) == sorted(report["methods"]), pair["estimates"]
+    assert all(len(t) == 16 for t in list(pair["estimates"].values()) + pair["ground_truth"]), pair
+    for f in ["source.ply", "target.ply"]:
+        assert (export / pair["dir"] / f).stat().st_size > 1000, f
 
 for bad, needle in [(["--protocol", "p9", "--data", "x"], "p9"),
                     (["--protocol", "p1", "--data", "/nonexistent"], "not a directory"),

@@ -24,11 +24,11 @@
 namespace r3pm::bench {
 namespace {
 
-ShapePool GeneratedPool(int count) {
+ShapePool GeneratedPool(int count, uint64_t first = 2'000'000) {
   ShapePoolSettings s;
   s.part_resolution = 24;  // coarse parts: enough for protocol checks, quick to build
   ShapePool pool(s);
-  pool.AddGeneratedParts(2'000'000, count);
+  pool.AddGeneratedParts(first, count);
   return pool;
 }
 
@@ -258,7 +258,9 @@ TEST(BenchMethods, EveryMethodRegistersAnEasyPairAndFailuresAreScored) {
   ProtocolRequest request = Request(PairProtocol::kP1, {1});
   request.settings.max_rotation_deg = 10;  // inside every method's basin, ICP included
   request.settings.max_translation = 0.05;
-  const BenchPair pair = MakeProtocolPairs(GeneratedPool(1), request).front();
+  // Part 2000002: distinct enough for FPFH on a voxel grid of 0.05 of the
+  // diagonal (fpfh+gicp and open3d); part 2000000 is not.
+  const BenchPair pair = MakeProtocolPairs(GeneratedPool(1, 2'000'002), request).front();
   const LoadedModel model = LoadModelOrDefault(R3PM_DEFAULT_MODEL, true);
   const Registrar registrar(model.net);
   MethodSettings settings;
