@@ -236,6 +236,30 @@ TEST_F(BundledSampleTest, PlaneFacesRecoverAScanTurnedFarWithoutTheNetwork) {
       << "the local starts reached the truth from most turns: the test would mean little";
 }
 
+TEST_F(BundledSampleTest, PairVotesRecoverAScanTurnedFarWithoutTheNetwork) {
+  // The scan handed over turned by 120 and 170 deg about each CAD axis, no
+  // network, and only local starts besides: the pairs of oriented scan points
+  // vote for the pose from the part's own pairs, wherever the start was.
+  const Registrar registrar(net_);
+  const std::initializer_list<HypothesisSource> local = {HypothesisSource::kLocalShifts,
+                                                         HypothesisSource::kLocalTurns};
+  int rescued = 0, tried = 0;
+  for (const double degrees : {120.0, 170.0})
+    for (int axis = 0; axis < 3; ++axis) {
+      const Eigen::Matrix4d start = TurnedTruth(axis, degrees);
+      const RegistrationResult without = registrar.Register(scan_, *cad_, From(start, local));
+      RegistrationOptions options = From(start, local);
+      options.hypotheses.sources |= SourceBit(HypothesisSource::kPairVotes);
+      const RegistrationResult voted = registrar.Register(scan_, *cad_, options);
+      if (Solved(without)) continue;  // a local start reached it from this side
+      ++tried;
+      rescued += Solved(voted);
+    }
+  EXPECT_GE(tried, 4)
+      << "the local starts reached the truth from most turns: the test would mean little";
+  EXPECT_EQ(rescued, tried);
+}
+
 TEST_F(BundledSampleTest, AScanOfAnotherPartIsNotAligned) {
   // The bracket's scan against every other bundled part: whatever pose fits
   // best, it does not explain the scan as its own part does.

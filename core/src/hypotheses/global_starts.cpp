@@ -1,11 +1,14 @@
 // Sources that do not need the estimate to be close: a Hough vote for the
 // translation at the best rotation (a scan that slid along the part by any
-// distance), RANSAC over the network's pose-invariant descriptors, and the
-// rotations that lay the scan's plane faces onto the part's.
+// distance), RANSAC over the network's pose-invariant descriptors, the
+// rotations that lay the scan's plane faces onto the part's, and the poses the
+// scan's oriented point pairs vote for.
 #include <algorithm>
 #include <numeric>
 
 #include "r3pm/geometry/face_orientations.h"
+#include "r3pm/geometry/point_pair_votes.h"
+#include "r3pm/geometry/sampling.h"
 #include "r3pm/geometry/translation_vote.h"
 #include "r3pm/net/context_hypotheses.h"
 #include "r3pm/pipeline/cad_library.h"
@@ -18,6 +21,9 @@ constexpr int kVotedStarts = 3;  // docs/TUNING.md, "Hypotheses"
 constexpr int kDescriptorStarts = 4;
 constexpr int kFaceStarts = 3;
 constexpr int kFaceRotations = 16;  // rotations voted, of up to 128 pairings
+constexpr int kPairStarts = 8;
+constexpr int kPairRevoted = 4;  // of the votes, the best-fitting whose translation is voted
+constexpr Eigen::Index kPairScenePoints = 300;  // scan points paired; their first 60 vote
 
 using Ranked = std::vector<std::pair<double, Eigen::Matrix4f>>;
 
@@ -103,6 +109,42 @@ class PlaneFaces final : public PoseSource {
   }
 };
 
+class PairVotes final : public PoseSource {
+ public:
+  HypothesisSource kind() const override { return HypothesisSource::kPairVotes; }
+  bool anchored() const override { return false; }
+  std::vector<Eigen::Matrix4f> Propose(const HypothesisContext& c) const override {
+    if (!c.cad.point_pairs || c.cad.point_pairs->empty() || c.scan.cols() < 16) return {};
+    const std::vector<Eigen::Index> picked =
+        FarthestPointIndices(c.scan, std::min(kPairScenePoints, c.scan.cols()), c.seed);
+    Points scene(3, static_cast<Eigen::Index>(picked.size()));
+    for (size_t i = 0; i < picked.size(); ++i)
+      scene.col(static_cast<Eigen::Index>(i)) = c.scan.col(picked[i]);
+    // Without a sensor the normals' sign is only consistent: vote with both.
+    const KdTree cloud(c.scan);
+    const PointPairModel& pairs = *c.cad.point_pairs;
+    std::vector<PoseVote> votes;
+    if (c.sensor) {
+      votes = pairs.Vote(scene, NormalsFacing(cloud, scene, *c.sensor, false), {});
+    } else {
+      const Normals normals = ConsistentNormals(cloud, scene);
+      votes = pairs.Vote(scene, normals, {});
+      const std::vector<PoseVote> flipped = pairs.Vote(scene, -normals, {});
+      votes.insert(votes.end(), flipped.begin(), flipped.end());
+    }
+    // A vote's rotation is within a bin of the truth, its translation within
+    // the part's sample spacing, which can exceed GICP's basin on a small
+    // part: the best-fitting few are also tried at the translation the vote at
+    // their rotation finds.
+    Ranked raw;
+    for (const PoseVote& vote : votes) raw.emplace_back(c.fitness(vote.pose), vote.pose);
+    Ranked ranked = raw;
+    for (const Eigen::Matrix4f& pose : BestFitting(raw, kPairRevoted))
+      AddVoted(c, pose, 1, true, ranked);
+    return BestFitting(ranked, kPairStarts);
+  }
+};
+
 }  // namespace
 
 std::unique_ptr<PoseSource> MakeGlobalSource(HypothesisSource kind) {
@@ -113,6 +155,8 @@ std::unique_ptr<PoseSource> MakeGlobalSource(HypothesisSource kind) {
       return std::make_unique<DescriptorConsensus>();
     case HypothesisSource::kPlaneFaces:
       return std::make_unique<PlaneFaces>();
+    case HypothesisSource::kPairVotes:
+      return std::make_unique<PairVotes>();
     default:
       return nullptr;
   }

@@ -24,19 +24,28 @@ using Clock = std::chrono::steady_clock;
 // the turns, then the sources that do not need the estimate, then local
 // starts again around whatever they found. When it explains little (a scan
 // turned beyond the network's reach), the global sources first.
-constexpr HypothesisSource kNearSchedule[] = {
-    HypothesisSource::kLocalShifts,         HypothesisSource::kTranslationVotes,
-    HypothesisSource::kSymmetricFlips,      HypothesisSource::kLocalTurns,
-    HypothesisSource::kDescriptorConsensus, HypothesisSource::kPlaneFaces,
-    HypothesisSource::kTranslationVotes,    HypothesisSource::kSymmetricFlips,
-    HypothesisSource::kLocalShifts,         HypothesisSource::kFarShifts,
-};
-constexpr HypothesisSource kFarSchedule[] = {
-    HypothesisSource::kDescriptorConsensus, HypothesisSource::kPlaneFaces,
-    HypothesisSource::kLocalShifts,         HypothesisSource::kTranslationVotes,
-    HypothesisSource::kSymmetricFlips,      HypothesisSource::kLocalTurns,
-    HypothesisSource::kFarShifts,
-};
+//
+// The point-pair votes go first of the global sources when the scan has a
+// sensor: its normals then face it, one vote settles the sign, and a depth
+// frame of a machined part is what the votes read best. Without one they vote
+// with both signs, at twice the cost and on half-wrong pairs: after the
+// descriptors and the plane faces.
+std::vector<HypothesisSource> Schedule(bool plausible, bool sensor) {
+  using S = HypothesisSource;
+  if (plausible) {
+    std::vector<S> near{S::kLocalShifts,      S::kTranslationVotes,    S::kSymmetricFlips,
+                        S::kLocalTurns,       S::kDescriptorConsensus, S::kPlaneFaces,
+                        S::kTranslationVotes, S::kSymmetricFlips,      S::kLocalShifts,
+                        S::kFarShifts};
+    near.insert(near.begin() + (sensor ? 1 : 4), S::kPairVotes);
+    return near;
+  }
+  if (sensor)
+    return {S::kPairVotes,  S::kLocalShifts,      S::kSymmetricFlips, S::kDescriptorConsensus,
+            S::kPlaneFaces, S::kTranslationVotes, S::kLocalTurns,     S::kFarShifts};
+  return {S::kDescriptorConsensus, S::kPlaneFaces,     S::kPairVotes,  S::kLocalShifts,
+          S::kTranslationVotes,    S::kSymmetricFlips, S::kLocalTurns, S::kFarShifts};
+}
 // The estimate explains the scan "in part" from this share of the accept score
 // up (docs/TUNING.md, "Hypotheses").
 constexpr double kPlausibleShareOfAccept = 0.35;
@@ -192,6 +201,7 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   context.step = step;
   context.network_source = input.network_source;
   context.source_context = input.source_context;
+  context.sensor = input.sensor;
   context.seed = input.seed;
   context.fitness = [&](const Eigen::Matrix4f& pose) {
     return verifier.Score(pose, Verifier::Detail::kProbe).scan_share;
@@ -255,10 +265,8 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
     if (kind == HypothesisSource::kNetwork && next == 0) {
       const bool plausible =
           probes.front().score.score >= kPlausibleShareOfAccept * settings.accept_score;
-      if (plausible)
-        schedule.insert(schedule.end(), std::begin(kNearSchedule), std::end(kNearSchedule));
-      else
-        schedule.insert(schedule.end(), std::begin(kFarSchedule), std::end(kFarSchedule));
+      const std::vector<HypothesisSource> then = Schedule(plausible, input.sensor.has_value());
+      schedule.insert(schedule.end(), then.begin(), then.end());
     }
     if (result.budget_spent) break;
     flips_seen = flips_seen || kind == HypothesisSource::kSymmetricFlips;

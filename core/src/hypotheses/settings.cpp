@@ -9,8 +9,9 @@ namespace r3pm {
 namespace {
 
 constexpr const char* kNames[kHypothesisSourceCount] = {
-    "network",     "symmetric-flips",      "local-shifts", "translation-votes",
-    "local-turns", "descriptor-consensus", "plane-faces",  "far-shifts"};
+    "network",           "symmetric-flips", "local-shifts",
+    "translation-votes", "local-turns",     "descriptor-consensus",
+    "plane-faces",       "far-shifts",      "pair-votes"};
 
 void Require(bool ok, const std::string& what) {
   if (!ok) throw Error(ErrorCode::kInvalidArgument, "invalid hypotheses option: " + what);

@@ -85,6 +85,22 @@ Normals FittedNormals(const KdTree& tree) {
   return normals;
 }
 
+// A cloud's fitted normals are turned away from the part's centroid: right on
+// the outside of a convex part, and on most of a machined one.
+std::shared_ptr<const PointPairModel> BuildPointPairs(const CadModel& model, uint64_t seed) {
+  Normals outward = model.fine_normals;
+  if (!model.fine_normals_oriented)
+    for (Eigen::Index i = 0; i < outward.cols(); ++i)
+      if (outward.col(i).dot(model.fine_points.col(i) - model.fine_centroid) < 0)
+        outward.col(i) = -outward.col(i);
+  try {
+    return std::make_shared<const PointPairModel>(model.fine_points, outward,
+                                                  PointPairSettings{.seed = seed});
+  } catch (const Error&) {
+    return std::make_shared<const PointPairModel>();  // too few or coincident points
+  }
+}
+
 // `from_mesh`: `fine` is a sample of a mesh, with its facets' normals.
 std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const PointCloud& evaluation,
                                       const PointCloud& network, const PointCloud& fine,
@@ -117,6 +133,7 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   model->face_directions = from_mesh && fine.has_normals()
                                ? DominantFaceDirectionsOfNormals(fine.normals, kPartFaceDirections)
                                : DominantFaceDirections(model->fine_points, kPartFaceDirections);
+  model->point_pairs = BuildPointPairs(*model, settings.seed);
   model->shape = ComputeShapeSignature(evaluation, fine.points, model->fine_normals,
                                        model->fine_normals_oriented, model->bounding_box_diagonal);
   try {

@@ -22,8 +22,9 @@ enum class HypothesisSource : uint8_t {
   kDescriptorConsensus,  // RANSAC over the network's pose-invariant local descriptors
   kPlaneFaces,           // rotations laying the scan's plane faces onto the part's
   kFarShifts,            // the best pose moved 2-4 correspondence distances along each axis
+  kPairVotes,            // poses that the scan's oriented point pairs vote for on the part
 };
-inline constexpr int kHypothesisSourceCount = 8;
+inline constexpr int kHypothesisSourceCount = 9;
 
 const char* ToString(HypothesisSource source);
 // "network", "symmetric-flips", ... as ToString; throws kInvalidArgument otherwise.

@@ -7,6 +7,7 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "r3pm/common/types.h"
@@ -27,6 +28,8 @@ struct HypothesisContext {
   // local-context rows; empty without the context variant.
   const Points* network_source = nullptr;
   const Eigen::MatrixXf* source_context = nullptr;
+  // The sensor, normalized scan frame, when known: the scan's normals face it.
+  std::optional<Eigen::Vector3f> sensor{};
   // Share of the scan within tau of the CAD under a pose: for sources that
   // rank many candidates before proposing a few.
   std::function<double(const Eigen::Matrix4f&)> fitness{};

@@ -14,6 +14,7 @@
 #include "r3pm/common/units.h"
 #include "r3pm/geometry/face_orientations.h"
 #include "r3pm/geometry/kdtree.h"
+#include "r3pm/geometry/point_pair_votes.h"
 #include "r3pm/geometry/self_symmetry.h"
 #include "r3pm/geometry/shape_signature.h"
 #include "r3pm/inspection/surface_distance.h"
@@ -73,6 +74,9 @@ struct CadModel {
   // Shape statistics of the whole part and of its views (CAD units), which
   // identification compares a scan with before registering any candidate.
   ShapeSignature shape;
+  // The part's hashed point pairs (point_pair_votes.h), for any-pose starts;
+  // empty when the sample is too small or degenerate.
+  std::shared_ptr<const PointPairModel> point_pairs;
   // The exact surface for inspection (inspection/surface_distance.h).
   std::shared_ptr<const SurfaceDistance> surface;
 };
