@@ -87,6 +87,12 @@ void PrintText(const RegistrationResult& result) {
   out << std::setprecision(4);
   out << "verdict      " << ToString(result.verdict.status) << " (score " << result.verdict.score
       << "), fitness " << result.quality.fitness << "\n";
+  if (result.surface_fit) {
+    const SurfaceFitResult& fit = *result.surface_fit;
+    out << "surface fit  " << ToString(fit.status) << ", " << fit.iterations << " iterations: RMS "
+        << fit.rms << " of the " << fit.inliers << " points within ±" << fit.floor_trim
+        << " (at the registration's pose " << fit.start_rms << " of " << fit.start_inliers << ")\n";
+  }
   out << "deviation    mean " << r.deviation.mean << ", std " << r.deviation.std << ", min "
       << r.deviation.min << ", max " << r.deviation.max << "  (distances to the CAD "
       << ToString(r.reference) << (r.reference == SurfaceKind::kMesh ? ", signed" : ", unsigned")
@@ -178,6 +184,17 @@ int RunInspect(const InspectArgs& args, bool model_given) {
   if (args.registration.json) {
     nlohmann::json j = ResultJson(args.registration, session, args.registration.scan, result);
     j["inspection"] = InspectionJson(report);
+    if (result.surface_fit) {
+      const SurfaceFitResult& fit = *result.surface_fit;
+      j["surface_fit"] = {{"status", ToString(fit.status)},
+                          {"iterations", fit.iterations},
+                          {"points", fit.points},
+                          {"floor_trim", fit.floor_trim},
+                          {"inliers", fit.inliers},
+                          {"rms", fit.rms},
+                          {"start_inliers", fit.start_inliers},
+                          {"start_rms", fit.start_rms}};
+    }
     j["times_ms"]["inspect"] = result.times.inspect_ms;
     std::cout << j.dump(2) << "\n";
   } else {

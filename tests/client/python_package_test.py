@@ -104,7 +104,11 @@ CHECK = textwrap.dedent('''
     assert 0 < report["coverage"] <= 1, report
     deviations = r3pm_client.deviations(inspected)
     assert deviations.dtype == np.float32 and deviations.shape == (len(points),), deviations.shape
-    assert np.array_equal(r3pm_client.transform_matrix(inspected), T), "inspection changed the pose"
+    # The inspection fits the pose to the CAD surface: it moves, by little, towards the truth.
+    fitted = r3pm_client.transform_matrix(inspected)
+    assert np.abs(fitted[:3, 3] - T[:3, 3]).max() < 1.0, (fitted, T)
+    assert np.abs(fitted[:3, 3] - truth[:3, 3]).max() <= np.abs(T[:3, 3] - truth[:3, 3]).max() + 0.01, \
+        (fitted, T, truth)
     found = client.identify(points, candidates=["angle_bracket", "flange"], seed=5, budget_ms=60000)
     summary = r3pm_client.identification(found)
     assert sorted(c["cad_id"] for c in summary["candidates"]) == ["angle_bracket", "flange"], summary

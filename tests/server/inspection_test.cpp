@@ -82,7 +82,7 @@ void ExpectConsistent(const v1::RegistrationResult& result) {
   EXPECT_GE(result.stage_times().pipeline_ms(), result.stage_times().inspect_ms());
 }
 
-TEST(Inspection, DefaultsOnTheSampleScanAndTheRegistrationUnchanged) {
+TEST(Inspection, DefaultsOnTheSampleScanAndThePoseFittedToTheSurface) {
   v1::ScanHeader header = Header(World().cad_id, "inspect-1", 5);
   header.mutable_options()->mutable_inspection();  // present, every field the default
   v1::RegistrationResult inspected;
@@ -103,15 +103,31 @@ TEST(Inspection, DefaultsOnTheSampleScanAndTheRegistrationUnchanged) {
   EXPECT_EQ(i.out_of_tolerance_points(), i.inspected_points() - i.bands(1).points());
   EXPECT_TRUE(i.deviations_f32().empty()) << "not asked for";
 
-  // The inspection measures the result; it does not change it.
+  // The inspection fits the registration's pose to the CAD surface first: it
+  // lands nearer the true pose and fits no worse; the same as the offline
+  // Registrar's with the inspection on.
   v1::RegistrationResult plain;
   ASSERT_TRUE(Register(Header(World().cad_id, "inspect-0", 5), World().scan.points, &plain).ok());
   EXPECT_FALSE(plain.has_inspection());
   EXPECT_EQ(plain.stage_times().inspect_ms(), 0);
-  EXPECT_TRUE(ToMatrix(inspected.transform()).isApprox(ToMatrix(plain.transform()), 1e-9));
-  EXPECT_NEAR(inspected.fitness(), plain.fitness(), 1e-12);
-  EXPECT_TRUE(ToMatrix(inspected.transform())
-                  .isApprox(OfflineResult(World().scan, World().cad_id, 5).transform, 1e-9));
+  // RMS displacement of the scan's points from where the true pose puts them.
+  const Points& points = World().scan.points;
+  const Points at_truth =
+      (World().scan_pose.topLeftCorner<3, 3>().transpose().cast<float>() *
+       (points.colwise() - World().scan_pose.topRightCorner<3, 1>().cast<float>()));
+  const auto error = [&](const v1::Transform& t) {
+    const Eigen::Matrix4d m = ToMatrix(t);
+    const Points moved = (m.topLeftCorner<3, 3>().cast<float>() * points).colwise() +
+                         m.topRightCorner<3, 1>().cast<float>();
+    return std::sqrt((moved - at_truth).colwise().squaredNorm().mean());
+  };
+  EXPECT_LT(error(inspected.transform()), 0.02);  // mm: the sample's noise is 0.08
+  EXPECT_LE(error(inspected.transform()), error(plain.transform()) + 1e-3);
+  EXPECT_GE(inspected.fitness(), plain.fitness() - 1e-12);
+  EXPECT_TRUE(
+      ToMatrix(inspected.transform())
+          .isApprox(OfflineResult(World().scan, World().cad_id, 5, InspectionSettings{}).transform,
+                    1e-9));
 }
 
 TEST(Inspection, ReturnDeviationsGivesOnePerPointInTheOrderSent) {

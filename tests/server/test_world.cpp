@@ -232,9 +232,11 @@ QuickRequest AfterErrorRequest() {
   return request;
 }
 
-RegistrationResult OfflineResult(const PointCloud& scan, const std::string& cad_id, uint64_t seed) {
+RegistrationResult OfflineResult(const PointCloud& scan, const std::string& cad_id, uint64_t seed,
+                                 const std::optional<InspectionSettings>& inspection) {
   RegistrationOptions options;
   options.seed = seed;
+  options.inspection = inspection;
   options.threads = TestConfig().threads_per_request;
   options.hypotheses.budget_ms = TestConfig().hypothesis_budget_ms;
   NetWorkspace workspace;

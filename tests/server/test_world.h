@@ -7,6 +7,7 @@
 #include <chrono>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "r3pm/pipeline/cad_library.h"
@@ -72,7 +73,9 @@ struct QuickRequest {
 };
 QuickRequest AfterErrorRequest();
 
-// The offline result for the sample scan with the server's default options.
-RegistrationResult OfflineResult(const PointCloud& scan, const std::string& cad_id, uint64_t seed);
+// The offline result for the sample scan with the server's default options
+// (and the inspection, when given).
+RegistrationResult OfflineResult(const PointCloud& scan, const std::string& cad_id, uint64_t seed,
+                                 const std::optional<InspectionSettings>& inspection = {});
 
 }  // namespace r3pm::testing

@@ -98,6 +98,12 @@ void ValidateInspectionSettings(const InspectionSettings& settings) {
         "max_deviation must be a positive finite distance, got " + Format(*settings.max_deviation));
 }
 
+double InspectionTolerance(const InspectionSettings& settings, LengthUnit cad_unit,
+                           double scan_to_cad_scale) {
+  const double millimetre = UnitScale(LengthUnit::kMillimetre, cad_unit) / scan_to_cad_scale;
+  return settings.tolerance.value_or(kDefaultToleranceMm * millimetre);
+}
+
 InspectionReport Inspect(const InspectionInput& input, const CadModel& cad,
                          const InspectionSettings& settings) {
   ValidateInspectionSettings(settings);
@@ -122,7 +128,7 @@ InspectionReport Inspect(const InspectionInput& input, const CadModel& cad,
   std::vector<double> limits = settings.bands;
   if (limits.empty())
     for (double mm : kDefaultBandsMm) limits.push_back(mm * millimetre);
-  report.tolerance = settings.tolerance.value_or(kDefaultToleranceMm * millimetre);
+  report.tolerance = InspectionTolerance(settings, cad.unit, s);
   report.max_deviation =
       settings.max_deviation.value_or(std::max(3 * limits.back(), input.registration_tolerance));
 

@@ -1,11 +1,13 @@
 #include "r3pm/pipeline/registrar.h"
 
 #include <Eigen/SVD>
+#include <algorithm>
 
 #include "r3pm/common/error.h"
 #include "r3pm/common/rigid.h"
 #include "r3pm/common/stopwatch.h"
 #include "r3pm/geometry/preprocess.h"
+#include "r3pm/inspection/surface_fit.h"
 #include "r3pm/pipeline/scan_geometry.h"
 
 namespace r3pm {
@@ -19,6 +21,9 @@ constexpr uint64_t kVerificationSalt = 0x766572;
 // Scan points the verification score uses: enough for the scan's depth image
 // to cover what it saw without holes at the CAD sample's resolution.
 constexpr Eigen::Index kVerificationPoints = 4096;
+// The surface fit's last trim is at least this many times the scan's noise:
+// a scan point that far off the surface is off it, not noisy.
+constexpr double kFitFloorNoiseFactor = 3.0;
 
 Eigen::Matrix4d ScaleMatrix(double s) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
@@ -203,6 +208,26 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
           .verification = found.runner_up->score,
           .source = found.runner_up->source};
 
+    // 5b. Before an inspection, the pose is fitted to the exact CAD surface
+    // (inspection/surface_fit.h): the fine stage's tolerance is far wider than
+    // an inspection's. Evaluated and inspected at that pose; timed as inspect.
+    double inspect_ms = 0;
+    if (options.inspection) {
+      enter(Stage::kInspect);
+      watch.Restart();
+      const double floor = std::max(InspectionTolerance(*options.inspection, cad.unit, s),
+                                    kFitFloorNoiseFactor * result.record.scan_noise);
+      const SurfaceFitInput fit{.scan = valid.points,
+                                .transform = result.transform,
+                                .scan_to_cad_scale = s,
+                                .start_trim = tau_scan,
+                                .floor_trim = floor,
+                                .threads = options.threads};
+      result.surface_fit = FitToSurface(fit, *cad.surface);
+      result.transform = result.surface_fit->transform;
+      inspect_ms = watch.ElapsedMs();
+    }
+
     // 6. Evaluate in CAD units against the dense CAD cloud; report in scan units.
     enter(Stage::kEvaluate);
     watch.Restart();
@@ -233,7 +258,7 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
                                   .scan_spacing = spacing,
                                   .threads = options.threads};
       result.inspection = Inspect(input, cad, *options.inspection);
-      result.times.inspect_ms = watch.ElapsedMs();
+      result.times.inspect_ms = inspect_ms + watch.ElapsedMs();
     }
     result.times.total_ms = total.ElapsedMs();
     return result;

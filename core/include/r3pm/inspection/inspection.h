@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "r3pm/common/types.h"
+#include "r3pm/common/units.h"
 #include "r3pm/inspection/surface_distance.h"
 
 namespace r3pm {
@@ -34,6 +35,11 @@ struct InspectionSettings {
 // (bands not increasing, not finite or not positive; tolerance or max_deviation
 // not finite or not positive).
 void ValidateInspectionSettings(const InspectionSettings& settings);
+
+// The tolerance Inspect applies, in the scan's unit: settings.tolerance, or the
+// default 0.3 mm converted from the CAD model's unit by scan_to_cad_scale.
+double InspectionTolerance(const InspectionSettings& settings, LengthUnit cad_unit,
+                           double scan_to_cad_scale);
 
 // Of the inspected points' signed deviations: std is the population's,
 // percentiles interpolate linearly between the two nearest ranks. All 0 when no

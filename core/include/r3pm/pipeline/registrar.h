@@ -17,6 +17,7 @@
 #include "r3pm/hypotheses/search.h"
 #include "r3pm/hypotheses/settings.h"
 #include "r3pm/inspection/inspection.h"
+#include "r3pm/inspection/surface_fit.h"
 #include "r3pm/metrics/metrics.h"
 #include "r3pm/net/r3pm_net.h"
 #include "r3pm/pipeline/cad_library.h"
@@ -51,7 +52,8 @@ struct RegistrationOptions {
   // When the answer is no longer wanted: caps the hypotheses' budget.
   std::optional<std::chrono::steady_clock::time_point> deadline;
   // Step 7: every scan point's deviation from the CAD surface at the final pose
-  // (inspection/inspection.h). Absent: no inspection, and it costs nothing.
+  // (inspection/inspection.h), that pose first fitted to the surface itself
+  // (inspection/surface_fit.h). Absent: no inspection, and it costs nothing.
   std::optional<InspectionSettings> inspection;
   int threads = 1;  // explicit thread budget of this call
 };
@@ -63,13 +65,15 @@ enum class Stage { kPreprocess, kCoarse, kHypotheses, kFine, kEvaluate, kInspect
 const char* ToString(Stage stage);
 
 // Called before each stage, and again before every GICP run of the hypotheses
-// and fine stages so that a request that is no longer wanted stops inside it too; may throw
+// and fine stages so that a request that is no longer wanted stops inside it too
+// (kInspect comes twice: before the surface fit, which precedes kEvaluate, and
+// before the inspection itself); may throw
 // (e.g. r3pm::Error kDeadlineExceeded or kCancelled) to abandon the request.
 using StageHook = std::function<void(Stage)>;
 
 struct StageTimes {
   // hypotheses: proposing and probing starts; fine: the finalists' full refinement and score;
-  // inspect: 0 when the request asked for no inspection.
+  // inspect: the surface fit and the inspection, 0 when the request asked for none.
   double preprocess_ms = 0, coarse_ms = 0, hypotheses_ms = 0, fine_ms = 0, evaluate_ms = 0,
          inspect_ms = 0, total_ms = 0;
 };
@@ -103,8 +107,10 @@ struct RegistrationResult {
     double verification_tolerance = 0;  // scan units: the score's tau (adapted to the noise)
     double scan_noise = 0;              // scan units: EstimateScanNoise's sigma
   } record;
-  // The deviations from the CAD surface, when options.inspection asked for them.
+  // The deviations from the CAD surface, when options.inspection asked for them,
+  // and the fit to that surface that gave `transform` first (scan units).
   std::optional<InspectionReport> inspection;
+  std::optional<SurfaceFitResult> surface_fit;
 };
 
 // The fewest valid scan points a request may have: GICP fits each point's
