@@ -122,7 +122,11 @@ TEST_F(SearchTest, AnEstimateTurnedEndForEndIsFoundByTheFlips) {
   HypothesisSettings settings;
   settings.budget_ms = 60000;
   settings.sources = SourceBit(HypothesisSource::kSymmetricFlips);
-  const SearchResult r = SearchHypotheses(Input(turn * truth_), FineSettings{}, settings);
+  // Probes keep their starts: GICP from the turned estimate drifts by an
+  // amount that differs between CPUs, and the flips turn whatever it reached.
+  FineSettings fixed;
+  fixed.method = FineMethod::kNone;
+  const SearchResult r = SearchHypotheses(Input(turn * truth_), fixed, settings);
   EXPECT_LT(RotationOff(r.best.fine.transform, truth_), 2.0);
   EXPECT_EQ(r.best.source, HypothesisSource::kSymmetricFlips);
   EXPECT_EQ(r.verdict.status, VerdictStatus::kAligned);
