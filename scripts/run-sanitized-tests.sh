@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The whole suite once more under AddressSanitizer + UndefinedBehaviorSanitizer
-# (the asan preset: GCC, RelWithDebInfo, build/asan), the fuzz corpora replays
+# (the asan preset: GCC at -O1 with line tables, build/asan), the fuzz corpora replays
 # included. scripts/run-tests.sh runs it after the normal suite; alone it needs
 # scripts/install-deps.sh first. Any report fails the test that caused it.
 set -euo pipefail
