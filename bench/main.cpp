@@ -161,6 +161,20 @@ std::string CommandLine(int argc, char** argv) {
 
 }  // namespace
 
+// The report as Markdown (always on stdout) and, where asked, as JSON and Markdown files.
+void WriteReport(const std::string& markdown, const nlohmann::ordered_json& json,
+                 const std::string& json_path, const std::string& md_path) {
+  std::cout << markdown;
+  const auto write = [](const std::string& path, const std::string& text) {
+    if (path.empty()) return;
+    std::ofstream out(path);
+    out << text;
+    if (!out) throw Error(ErrorCode::kInternal, "cannot write " + path);
+  };
+  write(json_path, json.dump(1) + "\n");
+  write(md_path, markdown);
+}
+
 int main(int argc, char** argv) {
   CLI::App app{"r3pm-bench: R3PM against the baselines on the protocols of ARCHITECTURE §6"};
   std::string protocol, data, classes, methods_text = "r3pm,r3pm+gicp,icp,gicp,fpfh+gicp",
@@ -317,17 +331,7 @@ int main(int argc, char** argv) {
           RunIdentificationBench(identification, registrar, loaded.net.get());
       const std::string command = CommandLine(argc, argv);
       const std::string markdown = ToMarkdown(report, command);
-      std::cout << markdown;
-      if (!json_path.empty()) {
-        std::ofstream out(json_path);
-        out << ToJson(report, command).dump(1) << "\n";
-        if (!out) throw Error(ErrorCode::kInternal, "cannot write " + json_path);
-      }
-      if (!md_path.empty()) {
-        std::ofstream out(md_path);
-        out << markdown;
-        if (!out) throw Error(ErrorCode::kInternal, "cannot write " + md_path);
-      }
+      WriteReport(markdown, ToJson(report, command), json_path, md_path);
       return 0;
     }
     if (protocol == "inspection") {
@@ -347,17 +351,7 @@ int main(int argc, char** argv) {
           RunInspectionCheck(inspection_check, registrar, loaded.net.get());
       const std::string command = CommandLine(argc, argv);
       const std::string markdown = ToMarkdown(report, inspection_check, command);
-      std::cout << markdown;
-      if (!json_path.empty()) {
-        std::ofstream out(json_path);
-        out << ToJson(report, inspection_check, command).dump(1) << "\n";
-        if (!out) throw Error(ErrorCode::kInternal, "cannot write " + json_path);
-      }
-      if (!md_path.empty()) {
-        std::ofstream out(md_path);
-        out << markdown;
-        if (!out) throw Error(ErrorCode::kInternal, "cannot write " + md_path);
-      }
+      WriteReport(markdown, ToJson(report, inspection_check, command), json_path, md_path);
       return 0;
     }
     std::vector<uint64_t> seed_list;
@@ -429,18 +423,8 @@ int main(int argc, char** argv) {
         }));
     info.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const std::string markdown = ToMarkdown(info, reports);
-    std::cout << markdown;
     if (exported) exported->Write(info.command);
-    if (!json_path.empty()) {
-      std::ofstream out(json_path);
-      out << ToJson(info, reports, scores).dump(1) << "\n";
-      if (!out) throw Error(ErrorCode::kInternal, "cannot write " + json_path);
-    }
-    if (!md_path.empty()) {
-      std::ofstream out(md_path);
-      out << markdown;
-      if (!out) throw Error(ErrorCode::kInternal, "cannot write " + md_path);
-    }
+    WriteReport(markdown, ToJson(info, reports, scores), json_path, md_path);
   } catch (const std::exception& e) {
     std::cerr << "r3pm-bench: error: " << e.what() << "\n";
     return 2;
