@@ -70,11 +70,11 @@ PointPairModel::PointPairModel(const Points& points, const Normals& normals,
   }
   RequireFinite(normals_, "part normals (zero length)");
   const Eigen::Vector3f lo = points_.rowwise().minCoeff(), hi = points_.rowwise().maxCoeff();
-  diameter_ = (hi - lo).norm();
-  if (!(diameter_ > 0))
+  const float diameter = (hi - lo).norm();
+  if (!(diameter > 0))
     throw Error(ErrorCode::kInvalidArgument, "point pairs: the part's points are all one point");
-  step_ = static_cast<float>(settings.distance_step) * diameter_;
-  distance_bins_ = static_cast<int>(std::ceil(diameter_ / step_)) + 1;
+  step_ = static_cast<float>(settings.distance_step) * diameter;
+  distance_bins_ = static_cast<int>(std::ceil(diameter / step_)) + 1;
 
   const Eigen::Index m = points_.cols();
   frames_.resize(static_cast<size_t>(m));

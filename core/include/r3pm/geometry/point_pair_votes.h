@@ -47,8 +47,6 @@ class PointPairModel {
   PointPairModel(const Points& points, const Normals& normals, const PointPairSettings& settings);
 
   bool empty() const { return points_.cols() == 0; }
-  float diameter() const { return diameter_; }
-  const PointPairSettings& settings() const { return settings_; }
 
   // Poses of `scene` on the part, most votes first. `scene`: a well-spread
   // sample of the scan (farthest-point order, so its first reference_points are
@@ -69,7 +67,7 @@ class PointPairModel {
   Points points_;
   Normals normals_;
   std::vector<Eigen::Matrix3f> frames_;  // per part point: rotation taking its normal to +x
-  float diameter_ = 0, step_ = 0;
+  float step_ = 0;
   int distance_bins_ = 0;
   std::vector<uint32_t> offsets_;  // CSR over keys
   std::vector<Entry> entries_;
