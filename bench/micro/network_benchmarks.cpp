@@ -86,7 +86,7 @@ MatchInputs MakeMatchInputs(MicroWorld& world, const StageInputs& in) {
   m.params = PredictMatchParameters(world.param(), in.source, in.cad->network_points, kThreads);
   m.log_affinity = FeatureAffinity(m.source_features, in.cad->network_features, m.params, kThreads);
   m.assignment =
-      SinkhornLogDomain(m.log_affinity, world.net().architecture().sinkhorn_iterations, kThreads);
+      r3pm::Sinkhorn(m.log_affinity, world.net().architecture().sinkhorn_iterations, kThreads);
   return m;
 }
 
@@ -106,7 +106,7 @@ void Affinity(benchmark::State& state, MicroWorld& world, const PeakRecord& peak
   meter.Finish(&peak);
 }
 
-void Sinkhorn(benchmark::State& state, MicroWorld& world) {
+void SinkhornStage(benchmark::State& state, MicroWorld& world) {
   const Eigen::Index n = state.range(0);
   const StageInputs& in = world.Inputs(n);
   const MatchInputs m = MakeMatchInputs(world, in);
@@ -118,15 +118,13 @@ void Sinkhorn(benchmark::State& state, MicroWorld& world) {
     state.PauseTiming();
     matrix = m.log_affinity;
     state.ResumeTiming();
-    SinkhornLogDomainInPlace(matrix, iterations, kThreads);
+    SinkhornInPlace(matrix, iterations, kThreads);
     benchmark::DoNotOptimize(matrix.data());
     benchmark::ClobberMemory();
   }
-  // Exponentials are the cost, not FLOPs: two per entry per iteration (the row
-  // step's max and sum passes share one), one for the column step, one at the end.
-  const auto cells = static_cast<int64_t>(m.log_affinity.size());
-  state.SetItemsProcessed(state.iterations() * cells * (2 * iterations + 1));
-  state.SetLabel("items = exp evaluations");
+  // Matrix entries per second: one exp each, then two multiply-adds per iteration.
+  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(m.log_affinity.size()));
+  state.SetLabel("items = matrix entries");
 }
 
 void Correspondence(benchmark::State& state, MicroWorld& world, const PeakRecord& peak) {
@@ -201,7 +199,7 @@ void RegisterNetworkBenchmarks(MicroWorld& world, PeakRecord& peak) {
   each_n(benchmark::RegisterBenchmark("param_net", with_peak(ParamNetForward)),
          benchmark::kMicrosecond);
   each_n(benchmark::RegisterBenchmark("affinity", with_peak(Affinity)), benchmark::kMicrosecond);
-  each_n(benchmark::RegisterBenchmark("sinkhorn", plain(Sinkhorn)), benchmark::kMicrosecond);
+  each_n(benchmark::RegisterBenchmark("sinkhorn", plain(SinkhornStage)), benchmark::kMicrosecond);
   each_n(benchmark::RegisterBenchmark("correspondences", with_peak(Correspondence)),
          benchmark::kMicrosecond);
   each_n(benchmark::RegisterBenchmark("kabsch", plain(Kabsch)), benchmark::kMicrosecond);

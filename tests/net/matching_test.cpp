@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "net_test_support.h"
+#include "r3pm/common/error.h"
 
 namespace r3pm {
 namespace {
@@ -35,33 +36,33 @@ Eigen::MatrixXd ReferenceSinkhorn(const Eigen::MatrixXf& log_alpha, int iteratio
   return padded.topLeftCorner(j, k).array().exp();
 }
 
-TEST(SinkhornLogDomain, MatchesRpmNetsPaddedFormulation) {
+TEST(Sinkhorn, MatchesRpmNetsPaddedFormulation) {
   const Eigen::MatrixXf log_alpha = RandomMatrix(13, 9, 1, 4.0);
   for (int iterations : {1, 2, 5}) {
-    const Eigen::MatrixXf m = SinkhornLogDomain(log_alpha, iterations);
+    const Eigen::MatrixXf m = Sinkhorn(log_alpha, iterations);
     EXPECT_LT((m.cast<double>() - ReferenceSinkhorn(log_alpha, iterations)).cwiseAbs().maxCoeff(),
               1e-6)
         << iterations << " iterations";
   }
 }
 
-TEST(SinkhornLogDomain, HandComputedTwoByTwo) {
+TEST(Sinkhorn, HandComputedTwoByTwo) {
   // All-zero 2x2 padded to 3x3 zeros. Rows: each non-slack row minus log 3.
   // Columns: log(1/3 + 1/3 + 1) = log(5/3) off each, so m = (1/3) / (5/3) = 0.2.
-  const Eigen::MatrixXf m = SinkhornLogDomain(Eigen::MatrixXf::Zero(2, 2), 1);
+  const Eigen::MatrixXf m = Sinkhorn(Eigen::MatrixXf::Zero(2, 2), 1);
   EXPECT_TRUE(m.isApprox(Eigen::MatrixXf::Constant(2, 2, 0.2f), 1e-6f)) << m;
 }
 
-TEST(SinkhornLogDomain, RowsAndColumnsSumToAtMostOne) {
+TEST(Sinkhorn, RowsAndColumnsSumToAtMostOne) {
   for (auto [rows, cols] : {std::pair{40, 25}, std::pair{25, 40}, std::pair{32, 32}}) {
-    const Eigen::MatrixXf m = SinkhornLogDomain(RandomMatrix(rows, cols, 2, 3.0), 5);
+    const Eigen::MatrixXf m = Sinkhorn(RandomMatrix(rows, cols, 2, 3.0), 5);
     EXPECT_LE(m.rowwise().sum().maxCoeff(), 1.0f + 1e-5f) << rows << "x" << cols;
     EXPECT_LE(m.colwise().sum().maxCoeff(), 1.0f + 1e-5f) << rows << "x" << cols;
     EXPECT_GE(m.minCoeff(), 0.0f);
   }
 }
 
-TEST(SinkhornLogDomain, DominantPermutationConvergesToIt) {
+TEST(Sinkhorn, DominantPermutationConvergesToIt) {
   // A strongly dominant permutation: the off-permutation entries vanish at once,
   // while the slack entries (never row- or column-normalized themselves) release
   // their mass only like 1/iterations, so M approaches P slowly but surely.
@@ -73,27 +74,52 @@ TEST(SinkhornLogDomain, DominantPermutationConvergesToIt) {
     log_alpha(j, permutation[j]) = 25.0f;
     expected(j, permutation[j]) = 1.0f;
   }
-  const float error_50 = (SinkhornLogDomain(log_alpha, 50) - expected).cwiseAbs().maxCoeff();
-  const Eigen::MatrixXf m = SinkhornLogDomain(log_alpha, 1000);
+  const float error_50 = (Sinkhorn(log_alpha, 50) - expected).cwiseAbs().maxCoeff();
+  const Eigen::MatrixXf m = Sinkhorn(log_alpha, 1000);
   const float error_1000 = (m - expected).cwiseAbs().maxCoeff();
   EXPECT_LT(error_1000, 2e-3f) << m;
   EXPECT_LT(error_1000, error_50 / 10.0f);
   EXPECT_LT((m.array() * (1.0f - expected.array())).maxCoeff(), 1e-9f) << m;
 }
 
-TEST(SinkhornLogDomain, SplitOverThreadsGivesTheSameAssignment) {
+TEST(Sinkhorn, SplitOverThreadsGivesTheSameAssignment) {
   const Eigen::MatrixXf log_alpha = RandomMatrix(300, 280, 3, 5.0);
-  const Eigen::MatrixXf one = SinkhornLogDomain(log_alpha, 5, 1);
-  const Eigen::MatrixXf two = SinkhornLogDomain(log_alpha, 5, 2);
+  const Eigen::MatrixXf one = Sinkhorn(log_alpha, 5, 1);
+  const Eigen::MatrixXf two = Sinkhorn(log_alpha, 5, 2);
   EXPECT_LT((one - two).cwiseAbs().maxCoeff(), 1e-6f);
 }
 
-TEST(SinkhornLogDomain, HugeLogValuesStayFinite) {
+TEST(Sinkhorn, HugeLogValuesStayFinite) {
   Eigen::MatrixXf log_alpha = RandomMatrix(8, 8, 4, 1.0);
   log_alpha *= 1e4f;  // exp would overflow without the max shift
-  const Eigen::MatrixXf m = SinkhornLogDomain(log_alpha, 5);
+  const Eigen::MatrixXf m = Sinkhorn(log_alpha, 5);
   EXPECT_TRUE(m.allFinite());
   EXPECT_LE(m.colwise().sum().maxCoeff(), 1.0f + 1e-5f);
+}
+
+TEST(Sinkhorn, MatchesTheReferenceOverAWideRangeOfScales) {
+  // As the network produces them: beta * (alpha - distance) from far below the
+  // slack's 0 to far above it, rows that match nothing among rows that match
+  // one entry sharply, on a matrix large enough that sums round.
+  Eigen::MatrixXf log_alpha = RandomMatrix(120, 90, 7, 1.0);
+  for (Eigen::Index j = 0; j < log_alpha.rows(); ++j) {
+    const float scale = 5.0f + 2.0f * static_cast<float>(j % 40);  // up to 83
+    log_alpha.row(j) = scale * (log_alpha.row(j).array() - 0.6f);
+  }
+  log_alpha.row(3).setConstant(-200.0f);  // a point like no CAD point
+  log_alpha(5, 17) = 150.0f;              // one sharp match
+  for (int iterations : {1, 5, 20}) {
+    const Eigen::MatrixXd reference = ReferenceSinkhorn(log_alpha, iterations);
+    const Eigen::MatrixXf m = Sinkhorn(log_alpha, iterations);
+    ASSERT_TRUE(m.allFinite()) << iterations << " iterations";
+    EXPECT_LT((m.cast<double>() - reference).cwiseAbs().maxCoeff(), 2e-6) << iterations;
+    EXPECT_EQ(m.row(3).maxCoeff(), 0.0f) << "an unmatched point keeps no mass";
+    EXPECT_NEAR(m(5, 17), reference(5, 17), 1e-6);
+  }
+}
+
+TEST(Sinkhorn, RefusesZeroIterations) {
+  EXPECT_THROW(Sinkhorn(Eigen::MatrixXf::Zero(2, 2), 0), Error);
 }
 
 TEST(FeatureAffinity, IsMinusBetaTimesDistanceMinusAlpha) {

@@ -92,7 +92,7 @@ CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
         PredictMatchParameters(layers_->param, moved, cad, threads, ws.param);
     PhiFeatures(layers_->phi, moved, threads, ws.phi, features.topRows(phi_dim));
     FeatureAffinity(features, cad_features, params, assignment, threads);
-    SinkhornLogDomainInPlace(assignment, weights_.architecture.sinkhorn_iterations, threads);
+    SinkhornInPlace(assignment, weights_.architecture.sinkhorn_iterations, threads);
     EstimateCorrespondences(assignment, cad, ws.correspondences);
     const Correspondences& c = ws.correspondences;
     step.beta = params.beta;

@@ -20,18 +20,17 @@ Eigen::MatrixXf FeatureAffinity(const Eigen::MatrixXf& source_features,
                                 const Eigen::MatrixXf& cad_features, MatchParameters params,
                                 int threads = 1);
 
-// Log-domain Sinkhorn normalization with a slack row and column, as RPMNet:
-// the J x K matrix is padded with a zero row and column; each iteration
-// normalizes every non-slack row over all K+1 columns, then every non-slack
-// column over all J+1 rows. The slack entries let a point stay unmatched, so rows
-// and columns of the returned block sum to at most 1.
-// In place: `log_affinity` (J x K) in, the assignment M = exp(block) out.
-// The normalizations are kept as row and column potentials (value_jk = L_jk - a_j - b_k),
-// which is the same sequence of operations without rewriting the matrix each step.
-void SinkhornLogDomainInPlace(Eigen::Ref<Eigen::MatrixXf> log_affinity_to_assignment,
-                              int iterations, int threads);
-Eigen::MatrixXf SinkhornLogDomain(const Eigen::MatrixXf& log_affinity, int iterations,
-                                  int threads = 1);
+// Sinkhorn normalization with a slack row and column, as RPMNet's log-domain
+// sinkhorn(): the J x K matrix is padded with a zero row and column; each
+// iteration normalizes every non-slack row over all K+1 columns, then every
+// non-slack column over all J+1 rows. The slack entries let a point stay
+// unmatched, so rows and columns of the returned block sum to at most 1.
+// Computed on row and column scalings of a row-shifted kernel (one exp per
+// entry), which equals the log-domain sequence to float rounding.
+// In place: `log_affinity` (J x K) in, the assignment M out. iterations >= 1.
+void SinkhornInPlace(Eigen::Ref<Eigen::MatrixXf> log_affinity_to_assignment, int iterations,
+                     int threads);
+Eigen::MatrixXf Sinkhorn(const Eigen::MatrixXf& log_affinity, int iterations, int threads = 1);
 
 // Eq. (estimate corr): y_hat_j = sum_k m_jk y_k / (sum_k m_jk + 1e-5) and the
 // match weight of each source point w_j = sum_k m_jk (RPMNet's weights for Kabsch).
