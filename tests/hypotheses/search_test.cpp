@@ -70,13 +70,11 @@ TEST_F(SearchTest, ARightEstimateIsAlignedOnceItsFlipsAreRuledOut) {
       << r.verdict.score << " margin " << r.verdict.margin;
   EXPECT_LT(RotationOff(r.best.fine.transform, truth_), 2.0);
   EXPECT_EQ(r.best.source, HypothesisSource::kNetwork);
-  // Stopped by the verdict right after the flips (the first chance it has):
-  // the estimate, the starts around it, the point-pair votes, the flips,
-  // nothing after.
-  ASSERT_GE(r.sources.size(), 2u);
+  // The estimate scores as a stop needs, so its flips (the likeliest rival)
+  // run straight after it, and the verdict ends the search there.
+  ASSERT_EQ(r.sources.size(), 2u);
   EXPECT_EQ(r.sources.front().source, HypothesisSource::kNetwork);
   EXPECT_EQ(r.sources.back().source, HypothesisSource::kSymmetricFlips);
-  EXPECT_LE(r.sources.size(), 5u);
   EXPECT_FALSE(r.budget_spent);
   int probed = 0;
   for (const SourceRecord& source : r.sources) probed += source.hypotheses;

@@ -30,7 +30,11 @@ using Clock = std::chrono::steady_clock;
 // frame of a machined part is what the votes read best. Without one they vote
 // with both signs, at twice the cost and on half-wrong pairs: after the
 // descriptors and the plane faces.
-std::vector<HypothesisSource> Schedule(bool plausible, bool sensor) {
+//
+// When the estimate already scores as a stop needs, only a rival placement
+// can overturn it, and the likeliest rival is its flip: the flips first, so
+// that the verdict may end the search after them.
+std::vector<HypothesisSource> Schedule(bool plausible, bool confident, bool sensor) {
   using S = HypothesisSource;
   if (plausible) {
     std::vector<S> near{S::kLocalShifts,      S::kTranslationVotes,    S::kSymmetricFlips,
@@ -38,6 +42,7 @@ std::vector<HypothesisSource> Schedule(bool plausible, bool sensor) {
                         S::kTranslationVotes, S::kSymmetricFlips,      S::kLocalShifts,
                         S::kFarShifts};
     near.insert(near.begin() + (sensor ? 1 : 4), S::kPairVotes);
+    if (confident) near.insert(near.begin(), S::kSymmetricFlips);
     return near;
   }
   if (sensor)
@@ -263,9 +268,11 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
     result.hypotheses += record.hypotheses;
     context.best = probes[best].fine.transform;
     if (kind == HypothesisSource::kNetwork && next == 0) {
-      const bool plausible =
-          probes.front().score.score >= kPlausibleShareOfAccept * settings.accept_score;
-      const std::vector<HypothesisSource> then = Schedule(plausible, input.sensor.has_value());
+      const double score = probes.front().score.score;
+      const bool plausible = score >= kPlausibleShareOfAccept * settings.accept_score;
+      const bool confident = score >= std::max(settings.accept_score, settings.stop_score);
+      const std::vector<HypothesisSource> then =
+          Schedule(plausible, confident, input.sensor.has_value());
       schedule.insert(schedule.end(), then.begin(), then.end());
     }
     if (result.budget_spent) break;
