@@ -177,6 +177,34 @@ TEST_F(PaperNet, RandomNetworkRegistersASmallRotationToAProperRotation) {
   EXPECT_LT(RotationErrorDegrees(rot, truth), 4.0) << "a random net should act as a soft matcher";
 }
 
+TEST_F(PaperNet, IterationsEndOnceTheEstimateStopsMoving) {
+  const Points cad = SmoothCloud(512, 4);
+  const Eigen::Matrix3f truth = Rotation(10.0, {0.3, -1, 0.6});
+  const Points source = truth.transpose() * testing::Shuffled(cad, 5);
+  const Eigen::MatrixXf features = net_->Features(cad);
+  NetWorkspace ws;
+  const CoarseResult all = net_->Register(source, cad, features, 20, ws, 1);
+  ASSERT_EQ(all.iterations.size(), 20u) << "converged_step 0 runs every iteration";
+  const CoarseResult early = net_->Register(source, cad, features, 20, ws, 1, 1e-3f);
+  ASSERT_LT(early.iterations.size(), 20u) << "a clean copy's estimate settles";
+  ASSERT_GE(early.iterations.size(), 2u);
+  // The last iteration moved no point by more than the step, and the first
+  // iterations are the same as without the stop.
+  const auto place = [&](const Eigen::Matrix4f& t) -> Points {
+    return (t.topLeftCorner<3, 3>() * source).colwise() + t.topRightCorner<3, 1>();
+  };
+  const size_t k = early.iterations.size();
+  EXPECT_LE((place(early.iterations[k - 1].transform) - place(early.iterations[k - 2].transform))
+                .colwise()
+                .norm()
+                .maxCoeff(),
+            1e-3f);
+  EXPECT_TRUE(early.iterations[k - 1].transform.isApprox(all.iterations[k - 1].transform, 1e-6f));
+  // What the skipped iterations would have added is small against the step
+  // a GICP start needs.
+  EXPECT_LT((place(early.transform) - place(all.transform)).colwise().norm().maxCoeff(), 0.02f);
+}
+
 TEST_F(PaperNet, RejectsBadInputNamingIt) {
   const Points cad = SmoothCloud(64, 6);
   const Eigen::MatrixXf f = net_->Features(cad);

@@ -64,7 +64,9 @@ TEST_F(RegistrarTest, FullPathWithNetworkReturnsRigidTransform) {
   EXPECT_NEAR(rot.determinant(), 1.0, 1e-9);
   EXPECT_LT((rot * rot.transpose() - Eigen::Matrix3d::Identity()).norm(), 1e-9);
   EXPECT_TRUE(r.transform.allFinite());
-  EXPECT_EQ(r.coarse.iterations.size(), 5u);
+  // At most K: the iterations may end once the estimate stops moving.
+  EXPECT_GE(r.coarse.iterations.size(), 1u);
+  EXPECT_LE(r.coarse.iterations.size(), 5u);
   EXPECT_EQ(r.points_used, 256);
   EXPECT_GT(r.times.coarse_ms, 0.0);
   EXPECT_GE(r.times.total_ms, r.times.coarse_ms + r.times.fine_ms);

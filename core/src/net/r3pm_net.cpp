@@ -61,7 +61,7 @@ Eigen::MatrixXf R3pmNet::Features(const Points& points, int threads) const {
 
 CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
                                const Eigen::MatrixXf& cad_features, int iterations,
-                               NetWorkspace& workspace, int threads) const {
+                               NetWorkspace& workspace, int threads, float converged_step) const {
   CheckCloud(source, "source");
   CheckCloud(cad, "CAD");
   const Eigen::Index phi_dim = layers_->phi.feature_dim(), local_dim = layers_->local.dim();
@@ -99,6 +99,7 @@ CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
     step.alpha = params.alpha;
     step.matched_mass = c.weights.sum() / static_cast<float>(n);
     // RPMNet solves from the original source each time, not from the moved one.
+    const Eigen::Matrix4f previous = result.transform;
     if (KabschDegeneracy(source, c.targets, c.weights).empty()) {
       result.transform = WeightedKabsch(source, c.targets, c.weights);
     } else {
@@ -108,6 +109,11 @@ CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
     moved = (result.transform.topLeftCorner<3, 3>() * source).colwise() +
             result.transform.topRightCorner<3, 1>();
     result.iterations.push_back(step);
+    if (step.solved && converged_step > 0.0f && it + 1 < iterations) {
+      const Points before =
+          (previous.topLeftCorner<3, 3>() * source).colwise() + previous.topRightCorner<3, 1>();
+      if ((moved - before).colwise().norm().maxCoeff() <= converged_step) break;
+    }
   }
   result.match_weights = ws.correspondences.weights;
   if (local_dim > 0) result.source_context = features.bottomRows(local_dim);

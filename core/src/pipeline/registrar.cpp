@@ -24,6 +24,10 @@ constexpr Eigen::Index kVerificationPoints = 4096;
 // The surface fit's last trim is at least this many times the scan's noise:
 // a scan point that far off the surface is off it, not noisy.
 constexpr double kFitFloorNoiseFactor = 3.0;
+// The coarse iterations end once one moves no network point by more than this
+// (normalized units, unit-sphere CAD): a twentieth of the probes' correspondence
+// distance, so the rest would not change what the search finds (docs/TUNING.md).
+constexpr float kCoarseConvergedStep = 5e-3f;
 
 Eigen::Matrix4d ScaleMatrix(double s) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
@@ -153,9 +157,9 @@ RegistrationResult Registrar::Register(const PointCloud& scan, const CadModel& c
     watch.Restart();
     if (options.coarse == CoarseMethod::kR3pm) {
       NetWorkspace local;
-      result.coarse =
-          net_->Register(network_source.points, cad.network_points, cad.network_features,
-                         options.iterations, workspace ? *workspace : local, options.threads);
+      result.coarse = net_->Register(
+          network_source.points, cad.network_points, cad.network_features, options.iterations,
+          workspace ? *workspace : local, options.threads, kCoarseConvergedStep);
       estimate = result.coarse.transform;
     }
     result.times.coarse_ms = watch.ElapsedMs();

@@ -62,9 +62,13 @@ class R3pmNet {
 
   // K iterations of match + solve, from the identity. `cad_features` must be
   // Features(cad). Source and CAD are in normalized (unit-sphere) coordinates.
+  // With `converged_step` > 0 the iterations end early once one moves no source
+  // point by more than that (normalized units): the iteration is a fixed-point
+  // map of the estimate, so the remaining ones would move it less still.
   CoarseResult Register(const Points& source, const Points& cad,
                         const Eigen::MatrixXf& cad_features, int iterations,
-                        NetWorkspace& workspace, int threads = 1) const;
+                        NetWorkspace& workspace, int threads = 1,
+                        float converged_step = 0.0f) const;
 
  private:
   Weights weights_;

@@ -33,9 +33,9 @@ CoarseMethod CoarseMethodFromString(const std::string& text);  // "r3pm" | "none
 // sends nothing.
 struct RegistrationOptions {
   CoarseMethod coarse = CoarseMethod::kR3pm;
-  int iterations = 5;               // K coarse iterations (1..50); 3+ are needed, 5 is the paper's
-  Eigen::Index points = 512;        // N source points for the network (16..8192)
-  Eigen::Index fine_points = 1024;  // source points for GICP
+  int iterations = 5;  // at most K coarse iterations (1..50), fewer once the estimate stops moving
+  Eigen::Index points = 512;              // N source points for the network (16..8192)
+  Eigen::Index fine_points = 1024;        // source points for GICP
   Eigen::Index evaluation_points = 8192;  // scan points scored by the quality figures
   FineSettings fine;                // method gicp|icp|none and its settings (normalized units)
   HypothesisSettings hypotheses;    // step 4: pose sources, budget, verdict thresholds
