@@ -177,8 +177,12 @@ void WriteReport(const std::string& markdown, const nlohmann::ordered_json& json
 
 int main(int argc, char** argv) {
   CLI::App app{"r3pm-bench: R3PM against the baselines on the protocols of ARCHITECTURE §6"};
-  std::string protocol, data, classes, methods_text = "r3pm,r3pm+gicp,icp,gicp,fpfh+gicp",
-                                       json_path, md_path;
+  std::string protocol, data, classes,
+      methods_text =
+          "r3pm,r3pm+gicp,icp,gicp,fpfh+gicp,"
+          "open3d-ransac+icp@0.05,open3d-ransac+icp@0.025,"
+          "open3d-fgr+icp@0.05,open3d-fgr+icp@0.025",
+      json_path, md_path;
   const std::string default_model = DefaultModelPath().string();
   std::string model = default_model, dump_dir;
   int limit = -1, seeds = 1, threads = 1, iterations = 5;

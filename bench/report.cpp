@@ -22,7 +22,48 @@ std::string Fixed(const std::optional<double>& v, int digits) {
   return v ? Fixed(*v, digits) : "n/a";
 }
 
+bool IsR3pm(const std::string& method) {
+  return method.rfind("r3pm", 0) == 0;
+}
+
 }  // namespace
+
+std::vector<BaselineComparison> CompareWithBaselines(const std::vector<MethodReport>& methods) {
+  std::vector<BaselineComparison> out;
+  for (const auto& [name, m] : methods) {
+    if (!IsR3pm(name)) continue;
+    const MethodReport* best = nullptr;
+    bool reaches = false;
+    for (const MethodReport& b : methods) {
+      if (IsR3pm(b.method)) continue;
+      const MethodSummary& s = b.summary;
+      const bool r = s.success_rate >= m.success_rate;
+      if (!best) {
+        best = &b, reaches = r;
+        continue;
+      }
+      const MethodSummary& t = best->summary;
+      const bool better =
+          r ? (!reaches || s.time_ms_median < t.time_ms_median)
+            : (!reaches &&
+               (s.success_rate > t.success_rate ||
+                (s.success_rate == t.success_rate && s.time_ms_median < t.time_ms_median)));
+      if (better) best = &b, reaches = r;
+    }
+    if (!best) continue;
+    BaselineComparison c;
+    c.method = name;
+    c.baseline = best->method;
+    c.method_success = m.success_rate;
+    c.baseline_success = best->summary.success_rate;
+    c.method_ms = m.time_ms_median;
+    c.baseline_ms = best->summary.time_ms_median;
+    c.ratio = c.baseline_ms > 0 ? c.method_ms / c.baseline_ms : 0;
+    c.baseline_reaches = reaches;
+    out.push_back(c);
+  }
+  return out;
+}
 
 nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodReport>& methods,
                               const std::vector<PairScore>& scores) {
@@ -70,6 +111,16 @@ nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodRepor
                  {"pairs", m.pairs},
                  {"errors", m.errors}};
   }
+  Json& comparisons = j["against_best_baseline"] = Json::array();
+  for (const BaselineComparison& c : CompareWithBaselines(methods))
+    comparisons.push_back({{"method", c.method},
+                           {"baseline", c.baseline},
+                           {"success_rate", c.method_success},
+                           {"baseline_success_rate", c.baseline_success},
+                           {"time_ms_median", c.method_ms},
+                           {"baseline_time_ms_median", c.baseline_ms},
+                           {"ratio_of_medians", c.ratio},
+                           {"baseline_reaches_success", c.baseline_reaches}});
   Json& per_pair = j["per_pair"] = Json::array();
   for (const auto& s : scores) {
     per_pair.push_back({{"pair", s.pair},
@@ -153,6 +204,19 @@ std::string ToMarkdown(const RunInfo& info, const std::vector<MethodReport>& met
                                     : std::string("not run"))
          << " |\n";
     }
+  }
+  const std::vector<BaselineComparison> comparisons = CompareWithBaselines(methods);
+  if (!comparisons.empty()) {
+    md << "\n| method | success / median ms | best baseline | its success / median ms | ratio of "
+          "medians |\n|---|---|---|---|---|\n";
+    for (const BaselineComparison& c : comparisons)
+      md << "| " << c.method << " | " << Fixed(100 * c.method_success, 1) << " % / "
+         << Fixed(c.method_ms, 1) << " | " << c.baseline
+         << (c.baseline_reaches ? "" : " (none reaches this success: the most successful)") << " | "
+         << Fixed(100 * c.baseline_success, 1) << " % / " << Fixed(c.baseline_ms, 1) << " | "
+         << Fixed(c.ratio, 2) << " |\n";
+    md << "\nBest baseline: the fastest method other than R3PM whose success reaches R3PM's, "
+          "else the most successful; ratio = R3PM's median time / the baseline's.\n";
   }
   md << "\nSuccess: RRE < 5° and RTE < 0.05 (unit-sphere units) against the closest valid pose: "
         "the generated "

@@ -24,6 +24,19 @@ struct MethodReport {
   MethodSummary summary;
 };
 
+// An R3PM method against the best baseline of the same run (docs/BENCHMARKS.md):
+// the fastest baseline whose success reaches the method's, or, when none does,
+// the most successful one (the faster of equals). ratio = method median /
+// baseline median.
+struct BaselineComparison {
+  std::string method, baseline;
+  double method_success = 0, baseline_success = 0;
+  double method_ms = 0, baseline_ms = 0, ratio = 0;
+  bool baseline_reaches = false;  // the baseline's success >= the method's
+};
+// One per method named r3pm*, when the run has a baseline (any other method).
+std::vector<BaselineComparison> CompareWithBaselines(const std::vector<MethodReport>& methods);
+
 nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodReport>& methods,
                               const std::vector<PairScore>& scores);
 std::string ToMarkdown(const RunInfo& info, const std::vector<MethodReport>& methods);

@@ -254,6 +254,41 @@ TEST_F(BenchScoring, SummaryOverSeedsAndPairs) {
   EXPECT_EQ(j["per_pair"].size(), 6u);
 }
 
+TEST(BenchReport, R3pmIsComparedWithTheFastestBaselineThatReachesItsSuccess) {
+  const auto method = [](const std::string& name, double success, double ms) {
+    MethodReport r;
+    r.method = name;
+    r.summary.success_rate = success;
+    r.summary.time_ms_median = ms;
+    return r;
+  };
+  // Two baselines reach R3PM's 90 %: the faster of them is the one compared.
+  std::vector<MethodReport> run{method("r3pm+gicp", 0.9, 30), method("icp", 0.5, 5),
+                                method("open3d-ransac+icp@0.025", 0.95, 60),
+                                method("open3d-fgr+icp@0.05", 0.9, 40)};
+  std::vector<BaselineComparison> c = CompareWithBaselines(run);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].baseline, "open3d-fgr+icp@0.05");
+  EXPECT_TRUE(c[0].baseline_reaches);
+  EXPECT_DOUBLE_EQ(c[0].ratio, 30.0 / 40.0);
+  // None reaches 99 %: the most successful, whatever its time.
+  run[0].summary.success_rate = 0.99;
+  c = CompareWithBaselines(run);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].baseline, "open3d-ransac+icp@0.025");
+  EXPECT_FALSE(c[0].baseline_reaches);
+  EXPECT_DOUBLE_EQ(c[0].ratio, 0.5);
+  // In the reports.
+  RunInfo info;
+  info.protocol = "p1";
+  const auto j = ToJson(info, run, {});
+  ASSERT_EQ(j["against_best_baseline"].size(), 1u);
+  EXPECT_EQ(j["against_best_baseline"][0]["baseline"], "open3d-ransac+icp@0.025");
+  EXPECT_NE(ToMarkdown(info, run).find("ratio of medians"), std::string::npos);
+  // R3PM alone: nothing to compare.
+  EXPECT_TRUE(CompareWithBaselines({run[0]}).empty());
+}
+
 TEST(BenchMethods, EveryMethodRegistersAnEasyPairAndFailuresAreScored) {
   ProtocolRequest request = Request(PairProtocol::kP1, {1});
   request.settings.max_rotation_deg = 10;  // inside every method's basin, ICP included
