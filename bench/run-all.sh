@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The full benchmark of docs/BENCHMARKS.md at the default settings: P1 and
 # P1-partial on the ModelNet40 classes the shipped model never saw, P2 simulated
-# scans at 45/90/180 deg, P3 on the Stanford bunny scans; then the plots.
+# scans at 45/90/180 deg, P3 on the Stanford bunny scans at 45 and 180 deg, P4
+# simulated depth-camera frames at any pose; then the plots.
 #   bench/run-all.sh [BUILD_DIR] [OUT_DIR]     (defaults: build/release, docs/bench)
 # Needs ../shared/data (development data, not shipped); a protocol whose data is
 # missing is skipped with a message.
@@ -33,9 +34,11 @@ for rot in 45 90 180; do
 done
 if [[ -d ../shared/data/stanford_bunny ]]; then
   run p3-bunny --protocol p3 --data bench/manifests/stanford_bunny.json --seeds 7
+  run p3-bunny-180 --protocol p3 --data bench/manifests/stanford_bunny.json --seeds 7 --rotation 180
 else
   echo "run-all: ../shared/data/stanford_bunny not present: P3 skipped" >&2
 fi
+run p4 --protocol p4 --data generated:5000000:200 --wrong-part  # any pose; each frame also against another part
 run inspection --protocol inspection --data generated:9000000:5  # parts with known defects
 for n in 256 1024; do  # the time-vs-points plot; 512 is the P2-45 run above
   run "p2-45-n$n" --protocol p2 --data generated:2000000:100 --points "$n" --methods r3pm,r3pm+gicp
