@@ -62,6 +62,14 @@ std::vector<BenchPair> MakeProtocolPairs(const ShapePool& pool, const ProtocolRe
           b.centre = Centroid(shape.surface).cast<double>();
         }
       }
+      // A depth frame lies where the camera saw the part, metres from the frame's
+      // origin: there the transform's translation mixes a rotation error with
+      // its lever arm, so RTE is the error of the part's centroid, as on real
+      // scans (docs/ARCHITECTURE.md §6).
+      if (request.settings.protocol == PairProtocol::kP4 && !b.centre) {
+        b.centring = Centring::kCadCentroid;
+        b.centre = Centroid(shape.surface).cast<double>();
+      }
       b.initial_rotation_deg = pair.rotation_deg;
       b.cad_mesh = meshes[i];  // P2's target is a sample of this mesh, in the same frame
       pairs.push_back(std::move(b));

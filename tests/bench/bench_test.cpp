@@ -154,6 +154,28 @@ TEST(BenchProtocols, TurnedPartIsScoredByItsAxisAtItsCentroid) {
   EXPECT_GT(moved.rte, 0.1);
 }
 
+TEST(BenchProtocols, ADepthFrameIsScoredByItsCentroidNotByTheLeverArm) {
+  // A P4 frame is metres of part radii from the camera: a 2-degree turn about
+  // the part's own centre moves the transform's translation by the lever arm,
+  // yet places the part as well; a slide of 0.1 radius does not.
+  const BenchPair pair =
+      MakeProtocolPairs(GeneratedPool(1), Request(PairProtocol::kP4, {1})).front();
+  ASSERT_TRUE(pair.centre);
+  EXPECT_EQ(pair.centring, Centring::kCadCentroid);
+  const Eigen::Matrix4d& truth = pair.ground_truth.front();
+  const Eigen::Matrix4d turned =
+      TurnAbout(Eigen::Vector3d(0.3, 1, -0.2).normalized(), 2.0, *pair.centre) * truth;
+  ASSERT_GT((turned.topRightCorner<3, 1>() - truth.topRightCorner<3, 1>()).norm(), 0.05)
+      << "the frame should be far enough from the camera for the lever arm to show";
+  const PairScore s = ScoreEstimate(pair, turned);
+  EXPECT_TRUE(s.success) << "RRE " << s.rre << " RTE " << s.rte;
+  EXPECT_LT(s.rte, 1e-6);
+  Eigen::Matrix4d slid = truth;
+  slid(0, 3) += 0.1;
+  EXPECT_FALSE(ScoreEstimate(pair, slid).success);
+  EXPECT_NEAR(ScoreEstimate(pair, slid).rte, 0.1, 1e-6);
+}
+
 TEST(BenchProtocols, BadRequestsThrow) {
   const ShapePool empty;
   EXPECT_THROW(MakeProtocolPairs(empty, Request(PairProtocol::kP1, {1})), Error);
