@@ -99,21 +99,20 @@ CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
     step.alpha = params.alpha;
     step.matched_mass = c.weights.sum() / static_cast<float>(n);
     // RPMNet solves from the original source each time, not from the moved one.
-    const Eigen::Matrix4f previous = result.transform;
     if (KabschDegeneracy(source, c.targets, c.weights).empty()) {
       result.transform = WeightedKabsch(source, c.targets, c.weights);
     } else {
       step.solved = false;  // keep the previous estimate; the next iteration retries
     }
     step.transform = result.transform;
-    moved = (result.transform.topLeftCorner<3, 3>() * source).colwise() +
-            result.transform.topRightCorner<3, 1>();
+    const Points placed = (result.transform.topLeftCorner<3, 3>() * source).colwise() +
+                          result.transform.topRightCorner<3, 1>();
+    // `moved` is still where the previous estimate put the source.
+    const bool settled = step.solved && converged_step > 0.0f &&
+                         (placed - moved).colwise().norm().maxCoeff() <= converged_step;
+    moved = placed;
     result.iterations.push_back(step);
-    if (step.solved && converged_step > 0.0f && it + 1 < iterations) {
-      const Points before =
-          (previous.topLeftCorner<3, 3>() * source).colwise() + previous.topRightCorner<3, 1>();
-      if ((moved - before).colwise().norm().maxCoeff() <= converged_step) break;
-    }
+    if (settled) break;
   }
   result.match_weights = ws.correspondences.weights;
   if (local_dim > 0) result.source_context = features.bottomRows(local_dim);
