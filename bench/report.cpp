@@ -2,6 +2,7 @@
 
 #include <iomanip>
 #include <sstream>
+#include <tuple>
 
 namespace r3pm::bench {
 namespace {
@@ -32,24 +33,16 @@ std::vector<BaselineComparison> CompareWithBaselines(const std::vector<MethodRep
   std::vector<BaselineComparison> out;
   for (const auto& [name, m] : methods) {
     if (!IsR3pm(name)) continue;
+    // Baselines that reach the method's success first, fastest first; then
+    // the rest, most successful first, faster first among equals.
+    const auto rank = [&](const MethodReport& b) {
+      const bool reaches = b.summary.success_rate >= m.success_rate;
+      return std::tuple{!reaches, reaches ? 0.0 : -b.summary.success_rate,
+                        b.summary.time_ms_median};
+    };
     const MethodReport* best = nullptr;
-    bool reaches = false;
-    for (const MethodReport& b : methods) {
-      if (IsR3pm(b.method)) continue;
-      const MethodSummary& s = b.summary;
-      const bool r = s.success_rate >= m.success_rate;
-      if (!best) {
-        best = &b, reaches = r;
-        continue;
-      }
-      const MethodSummary& t = best->summary;
-      const bool better =
-          r ? (!reaches || s.time_ms_median < t.time_ms_median)
-            : (!reaches &&
-               (s.success_rate > t.success_rate ||
-                (s.success_rate == t.success_rate && s.time_ms_median < t.time_ms_median)));
-      if (better) best = &b, reaches = r;
-    }
+    for (const MethodReport& b : methods)
+      if (!IsR3pm(b.method) && (!best || rank(b) < rank(*best))) best = &b;
     if (!best) continue;
     BaselineComparison c;
     c.method = name;
@@ -59,7 +52,7 @@ std::vector<BaselineComparison> CompareWithBaselines(const std::vector<MethodRep
     c.method_ms = m.time_ms_median;
     c.baseline_ms = best->summary.time_ms_median;
     c.ratio = c.baseline_ms > 0 ? c.method_ms / c.baseline_ms : 0;
-    c.baseline_reaches = reaches;
+    c.baseline_reaches = best->summary.success_rate >= m.success_rate;
     out.push_back(c);
   }
   return out;
