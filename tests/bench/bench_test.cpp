@@ -382,6 +382,42 @@ TEST(BenchMethods, HypothesesRescueAP2ScanWhoseFirstFitIsWrongYetFitsWell) {
   EXPECT_GE(network_only.rre, every_source.rre - 1.0) << "more sources made this pair worse";
 }
 
+TEST(BenchMethods, AFrameOfANearSymmetricPartStopsAmbiguousOnceNoRivalCanLead) {
+  // part-5000001#1 of `--protocol p4 --data generated:5000000:200`: the frame
+  // sees the part from a side where it and its flip fit alike, both scoring
+  // above 1 - margin. The search stops there, before the budget, and probing
+  // every source to the end gives the same verdict.
+  ShapePool pool{ShapePoolSettings{}};
+  pool.AddGeneratedParts(5'000'000, 2);
+  const BenchPair pair = MakeProtocolPairs(pool, Request(PairProtocol::kP4, {1})).at(1);
+  ASSERT_EQ(pair.name, "part-5000001#1");
+  const LoadedModel model = LoadModelOrDefault(R3PM_DEFAULT_MODEL, true);
+  const Registrar registrar(model.net);
+  MethodSettings settings;
+  settings.r3pm.hypotheses.budget_ms = 60000;  // the same on every machine
+  const PreparedTarget target = PrepareTarget(pair, {Method::kR3pmGicp}, model.net.get(), settings);
+  NetWorkspace workspace;
+  const auto run = [&](bool stop) {
+    RegistrationOptions options = settings.r3pm;
+    options.hypotheses.stop_when_aligned = stop;
+    options.seed = PairSeed(0, 1);
+    PointCloud scan;
+    scan.points = pair.source;
+    return registrar.Register(scan, *target.cad, options, &workspace);
+  };
+  const RegistrationResult stopped = run(true);
+  EXPECT_EQ(stopped.verdict.status, VerdictStatus::kAmbiguous)
+      << stopped.verdict.score << " margin " << stopped.verdict.margin;
+  EXPECT_GE(stopped.verdict.score, 1.0 - settings.r3pm.hypotheses.ambiguity_margin);
+  ASSERT_TRUE(stopped.runner_up.has_value());
+  EXPECT_FALSE(stopped.record.budget_spent);
+  const RegistrationResult full = run(false);
+  EXPECT_EQ(full.verdict.status, VerdictStatus::kAmbiguous)
+      << full.verdict.score << " margin " << full.verdict.margin;
+  EXPECT_LT(stopped.record.hypotheses, full.record.hypotheses);
+  EXPECT_LT(stopped.record.sources.size(), full.record.sources.size());
+}
+
 // --- P3 manifests -------------------------------------------------------------
 
 void WriteText(const std::filesystem::path& path, const std::string& text) {

@@ -216,15 +216,25 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   size_t best = 0;
   std::optional<Eigen::Matrix4f> anchors[kHypothesisSourceCount];
   const auto out_of_time = [&] { return !probes.empty() && Clock::now() >= probe_until; };
+  bool flips_seen = (settings.sources & SourceBit(HypothesisSource::kSymmetricFlips)) == 0;
+  bool global_seen = false;  // a source other than the network's that ignores the best pose
   const auto settled = [&] {
     const std::vector<size_t> order = ByScore(probes);
     const Candidate& winner = probes[order.front()];
     HypothesisSettings stop = settings;
     stop.accept_score = std::max(settings.accept_score, settings.stop_score);
-    return Judge(winner, RunnerUp(probes, order, winner, input.cad, distinct_translation), stop)
-               .status == VerdictStatus::kAligned;
+    const Verdict verdict =
+        Judge(winner, RunnerUp(probes, order, winner, input.cad, distinct_translation), stop);
+    // Ambiguous for good: once the best scores 1 - margin, no placement found
+    // later can lead it by the margin. More probes could still find a better
+    // one within it, so this stop waits for a source that looks beyond the
+    // best pose's neighbourhood and flips, and needs the two-sided score: with
+    // the scan share alone a wrong pose ties with the truth, and the tie says
+    // nothing about the part.
+    return verdict.status == VerdictStatus::kAligned ||
+           (verdict.status == VerdictStatus::kAmbiguous && global_seen &&
+            verifier.has_viewpoint() && verdict.score >= 1.0 - settings.ambiguity_margin);
   };
-  bool flips_seen = (settings.sources & SourceBit(HypothesisSource::kSymmetricFlips)) == 0;
   std::vector<HypothesisSource> schedule{HypothesisSource::kNetwork};
   for (size_t next = 0; next < schedule.size(); ++next) {
     const HypothesisSource kind = schedule[next];
@@ -277,6 +287,7 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
     }
     if (result.budget_spent) break;
     flips_seen = flips_seen || kind == HypothesisSource::kSymmetricFlips;
+    global_seen = global_seen || (kind != HypothesisSource::kNetwork && !source->anchored());
     if (settings.stop_when_aligned && flips_seen && settled()) break;
   }
   result.probe_ms = watch.ElapsedMs();

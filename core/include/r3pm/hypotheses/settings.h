@@ -51,7 +51,8 @@ struct HypothesisSettings {
   double ambiguity_margin =
       0.05;  // lead over a different placement below which it is ambiguous. [0, 1]
   // Probing ends early once the best pose scores this much, with the margin over
-  // any other placement; else it runs until the budget is spent. [0, 1]
+  // any other placement, or once it scores 1 - margin with a rival within the
+  // margin (ambiguous whatever comes later); else it runs until the budget is spent. [0, 1]
   double stop_score = 0.95;
   bool stop_when_aligned = true;  // false: probe until the budget is spent whatever the scores
   // Throws r3pm::Error (kInvalidArgument) naming the first field out of range.
