@@ -12,6 +12,7 @@
 #include "r3pm/common/error.h"
 #include "r3pm/common/rigid.h"
 #include "r3pm/geometry/preprocess.h"
+#include "r3pm/hypotheses/sources.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/pipeline/cad_library.h"
 #include "r3pm/synth/depth_camera.h"
@@ -131,6 +132,28 @@ TEST_F(SearchTest, AnEstimateTurnedEndForEndIsFoundByTheFlips) {
   // The turned estimate is a different placement, scored well below.
   ASSERT_TRUE(r.runner_up.has_value());
   EXPECT_LT(r.runner_up->score.score, r.best.score.score - settings.ambiguity_margin);
+}
+
+TEST_F(SearchTest, SourcesThatRankManyCandidatesStopOnceTheBudgetIsSpent) {
+  // The bracket's plane faces give many rotations to rank; with the budget
+  // spent the source ranks none and proposes nothing, so it cannot overrun.
+  HypothesisContext context{.scan = *scan_, .cad = *cad_};
+  context.estimate = context.best = truth_;
+  context.sensor = cad_->normalization.translation;
+  context.fitness = [](const Eigen::Matrix4f&) { return 0.5; };
+  for (const HypothesisSource kind :
+       {HypothesisSource::kPlaneFaces, HypothesisSource::kPairVotes}) {
+    const std::unique_ptr<PoseSource> source = MakePoseSource(kind);
+    context.out_of_time = [] { return false; };
+    EXPECT_FALSE(source->Propose(context).empty()) << ToString(kind);
+    int asked = 0;
+    context.out_of_time = [&] { return ++asked > 0; };
+    const std::vector<Eigen::Matrix4f> late = source->Propose(context);
+    EXPECT_GT(asked, 0) << ToString(kind) << " never asked whether the budget is spent";
+    if (kind == HypothesisSource::kPlaneFaces) {
+      EXPECT_TRUE(late.empty());
+    }
+  }
 }
 
 TEST_F(SearchTest, StillWantedCanAbandonTheSearch) {

@@ -27,6 +27,10 @@ constexpr Eigen::Index kPairScenePoints = 300;  // scan points paired; their fir
 
 using Ranked = std::vector<std::pair<double, Eigen::Matrix4f>>;
 
+bool OutOfTime(const HypothesisContext& c) {
+  return c.out_of_time && c.out_of_time();
+}
+
 std::vector<Eigen::Matrix4f> BestFitting(const Ranked& ranked, int count) {
   std::vector<size_t> order(ranked.size());
   std::iota(order.begin(), order.end(), size_t{0});
@@ -100,6 +104,7 @@ class PlaneFaces final : public PoseSource {
     const Eigen::Vector3f centroid = c.scan.rowwise().mean();
     Ranked ranked;
     for (const Eigen::Matrix3f& rotation : rotations) {
+      if (OutOfTime(c)) break;
       Eigen::Matrix4f start = Eigen::Matrix4f::Identity();
       start.topLeftCorner<3, 3>() = rotation;
       start.topRightCorner<3, 1>() = c.cad.fine_centroid - rotation * centroid;
@@ -139,8 +144,10 @@ class PairVotes final : public PoseSource {
     Ranked raw;
     for (const PoseVote& vote : votes) raw.emplace_back(c.fitness(vote.pose), vote.pose);
     Ranked ranked = raw;
-    for (const Eigen::Matrix4f& pose : BestFitting(raw, kPairRevoted))
+    for (const Eigen::Matrix4f& pose : BestFitting(raw, kPairRevoted)) {
+      if (OutOfTime(c)) break;
       AddVoted(c, pose, 1, true, ranked);
+    }
     return BestFitting(ranked, kPairStarts);
   }
 };

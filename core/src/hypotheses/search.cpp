@@ -216,6 +216,7 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   size_t best = 0;
   std::optional<Eigen::Matrix4f> anchors[kHypothesisSourceCount];
   const auto out_of_time = [&] { return !probes.empty() && Clock::now() >= probe_until; };
+  context.out_of_time = out_of_time;
   bool flips_seen = (settings.sources & SourceBit(HypothesisSource::kSymmetricFlips)) == 0;
   bool global_seen = false;  // a source other than the network's that ignores the best pose
   const auto settled = [&] {

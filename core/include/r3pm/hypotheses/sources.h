@@ -3,7 +3,7 @@
 // proposes starts for the fine alignment from what it knows (the network's
 // estimate, the best pose so far, the part's axes, faces and descriptors).
 // The search (search.h) probes, scores and ranks whatever they propose; a source
-// knows nothing of scoring or budgets.
+// knows nothing of scoring, and of the budget only when to stop ranking.
 
 #include <functional>
 #include <memory>
@@ -33,6 +33,9 @@ struct HypothesisContext {
   // Share of the scan within tau of the CAD under a pose: for sources that
   // rank many candidates before proposing a few.
   std::function<double(const Eigen::Matrix4f&)> fitness{};
+  // Whether the probing budget is spent: a source that ranks many candidates
+  // stops there and proposes what it has ranked (the budget then ends the search).
+  std::function<bool()> out_of_time{};
   uint64_t seed = 0;
 };
 
