@@ -418,6 +418,33 @@ TEST(BenchMethods, AFrameOfANearSymmetricPartStopsAmbiguousOnceNoRivalCanLead) {
   EXPECT_LT(stopped.record.sources.size(), full.record.sources.size());
 }
 
+TEST(BenchMethods, AFlipTheCadCallsSymmetricButTheScanTellsApartIsNotReturned) {
+  // part-5000000#1 of `--protocol p4 --data generated:5000000:200`: the
+  // plate's half turn passes the CAD's symmetry check within its slack, yet the
+  // frame sees the feature that tells the two apart (2 % of the scan off the
+  // surface under the turn). The answer is the pose the scan explains, not
+  // the equivalent nearest the network's estimate.
+  ShapePool pool{ShapePoolSettings{}};
+  pool.AddGeneratedParts(5'000'000, 1);
+  const BenchPair pair = MakeProtocolPairs(pool, Request(PairProtocol::kP4, {1})).at(0);
+  ASSERT_EQ(pair.name, "part-5000000#1");
+  const LoadedModel model = LoadModelOrDefault(R3PM_DEFAULT_MODEL, true);
+  const Registrar registrar(model.net);
+  MethodSettings settings;
+  settings.r3pm.hypotheses.budget_ms = 60000;  // the same on every machine
+  const PreparedTarget target = PrepareTarget(pair, {Method::kR3pmGicp}, model.net.get(), settings);
+  ASSERT_GT(target.cad->symmetry.transforms.size(), 1u)
+      << "the CAD's check should find the near-symmetry this test is about";
+  const TruthFit truth = GroundTruthFit(pair, target.tree);
+  NetWorkspace workspace;
+  const MethodRun run =
+      RunMethod(Method::kR3pmGicp, pair, target, registrar, settings, workspace, PairSeed(0, 0));
+  ASSERT_TRUE(run.error.empty()) << run.error;
+  const PairScore s = ScorePair(pair, target.tree, truth, run, Method::kR3pmGicp);
+  EXPECT_TRUE(s.success) << "RRE " << s.rre << " RTE " << s.rte;
+  EXPECT_NE(run.verdict, "rejected");
+}
+
 // --- P3 manifests -------------------------------------------------------------
 
 void WriteText(const std::filesystem::path& path, const std::string& text) {

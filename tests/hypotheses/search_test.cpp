@@ -96,14 +96,18 @@ TEST_F(SearchTest, WithoutTheEarlyStopEverySourceRuns) {
   EXPECT_LT(RotationOff(r.best.fine.transform, truth_), 2.0);
 }
 
-TEST_F(SearchTest, AZeroBudgetProbesTheEstimateAloneAndSaysSo) {
+TEST_F(SearchTest, AZeroBudgetProbesTheEstimateAndItsFlipsAndSaysSo) {
   HypothesisSettings settings;
   settings.budget_ms = 0;
   const SearchResult r = SearchHypotheses(Input(truth_), FineSettings{}, settings);
-  EXPECT_EQ(r.hypotheses, 1);
+  // No verdict without the answer's flips: they run past the budget.
+  ASSERT_EQ(r.sources.size(), 2u);
+  EXPECT_EQ(r.sources.front().source, HypothesisSource::kNetwork);
+  EXPECT_EQ(r.sources.front().hypotheses, 1);
+  EXPECT_EQ(r.sources.back().source, HypothesisSource::kSymmetricFlips);
   EXPECT_TRUE(r.budget_spent);
   EXPECT_LT(RotationOff(r.best.fine.transform, truth_), 2.0);
-  // A deadline already reached ends the probing as the budget does.
+  // A deadline already reached ends the probing, flips included.
   settings.budget_ms = 60000;
   SearchInput input = Input(truth_);
   input.deadline = std::chrono::steady_clock::now();

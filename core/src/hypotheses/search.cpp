@@ -61,6 +61,9 @@ constexpr double kDistinctDeg = 10.0;
 // Probe scores this close count as equal when choosing which of two probes of
 // one placement to refine.
 constexpr double kSameScore = 0.02;
+// A pose equivalent under the part's symmetry explains the scan as well as
+// this, or the scan tells the two apart (a fifth of a percent of its points).
+constexpr double kEquivalentScore = 0.002;
 // An anchored source is asked again only when the best pose moved by more than this.
 constexpr double kMovedDeg = 2.0;
 
@@ -111,9 +114,13 @@ Verdict Judge(const Candidate& best, const Candidate* runner_up,
 
 // Of the poses the part's verified symmetries make the same placement as
 // `pose`, the one nearest `estimate` (the caller's guess, or the network's):
-// a symmetric part's answer stays where the caller expects it.
-Eigen::Matrix4f NearestEquivalent(const Eigen::Matrix4f& pose, const Eigen::Matrix4f& estimate,
-                                  const CadModel& cad) {
+// a symmetric part's answer stays where the caller expects it. The symmetry is
+// verified on the CAD alone, within a slack; an equivalent the scan explains
+// worse than `pose` (by more than kEquivalentScore) is a different placement
+// for this scan, and the pose stays.
+Eigen::Matrix4f NearestEquivalent(const Eigen::Matrix4f& pose, double score,
+                                  const Eigen::Matrix4f& estimate, const CadModel& cad,
+                                  const Verifier& verifier) {
   const Eigen::Matrix4d n = SimilarityMatrix(cad.normalization);
   const Eigen::Matrix4d n_inverse = SimilarityMatrix(cad.normalization.Inverse());
   const auto off_deg = [&](const Eigen::Matrix4f& p) {
@@ -125,7 +132,9 @@ Eigen::Matrix4f NearestEquivalent(const Eigen::Matrix4f& pose, const Eigen::Matr
   // symmetry allows a few percent of surface (bolt holes) to differ.
   const auto consider = [&](const Eigen::Matrix4f& equivalent) {
     const double deg = off_deg(equivalent);
-    if (deg < nearest_deg - 1e-6) nearest = equivalent, nearest_deg = deg;
+    if (deg < nearest_deg - 1e-6 &&
+        verifier.Score(equivalent, Verifier::Detail::kFull).score >= score - kEquivalentScore)
+      nearest = equivalent, nearest_deg = deg;
   };
   consider(pose);
   for (const Eigen::Matrix4d& s : cad.symmetry.transforms)
@@ -217,8 +226,17 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   std::optional<Eigen::Matrix4f> anchors[kHypothesisSourceCount];
   const auto out_of_time = [&] { return !probes.empty() && Clock::now() >= probe_until; };
   context.out_of_time = out_of_time;
-  bool flips_seen = (settings.sources & SourceBit(HypothesisSource::kSymmetricFlips)) == 0;
+  const bool flips_wanted = (settings.sources & SourceBit(HypothesisSource::kSymmetricFlips)) != 0;
   bool global_seen = false;  // a source other than the network's that ignores the best pose
+  // Whether an anchored source already ran from about the current best pose.
+  const auto ran_from_best = [&](HypothesisSource kind) {
+    const std::optional<Eigen::Matrix4f>& anchor = anchors[static_cast<int>(kind)];
+    if (!anchor) return false;
+    const Eigen::Matrix4f moved = context.best * Inverse(*anchor);
+    return DegreesApart(context.best.topLeftCorner<3, 3>(), anchor->topLeftCorner<3, 3>()) <
+               kMovedDeg &&
+           moved.topRightCorner<3, 1>().norm() < 0.25f * step;
+  };
   const auto settled = [&] {
     const std::vector<size_t> order = ByScore(probes);
     const Candidate& winner = probes[order.front()];
@@ -236,29 +254,15 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
            (verdict.status == VerdictStatus::kAmbiguous && global_seen &&
             verifier.has_viewpoint() && verdict.score >= 1.0 - settings.ambiguity_margin);
   };
-  std::vector<HypothesisSource> schedule{HypothesisSource::kNetwork};
-  for (size_t next = 0; next < schedule.size(); ++next) {
-    const HypothesisSource kind = schedule[next];
-    const bool wanted =
-        kind == HypothesisSource::kNetwork || (settings.sources & SourceBit(kind)) != 0;
-    if (!wanted) continue;
-    if (out_of_time()) {
-      result.budget_spent = true;
-      break;
-    }
-    const std::unique_ptr<PoseSource> source = MakePoseSource(kind);
-    std::optional<Eigen::Matrix4f>& anchor = anchors[static_cast<int>(kind)];
-    if (source->anchored() && anchor) {
-      const Eigen::Matrix4f moved = context.best * Inverse(*anchor);
-      const bool turned = DegreesApart(context.best.topLeftCorner<3, 3>(),
-                                       anchor->topLeftCorner<3, 3>()) >= kMovedDeg;
-      if (!turned && moved.topRightCorner<3, 1>().norm() < 0.25f * step) continue;
-    }
-    anchor = context.best;
+  // Probes what `kind` proposes from the best pose so far; `within_budget`
+  // false: every proposal, whatever the time.
+  const auto probe_proposals = [&](HypothesisSource kind, const PoseSource& source,
+                                   bool within_budget) {
+    anchors[static_cast<int>(kind)] = context.best;
     const Stopwatch source_watch;
     SourceRecord record{.source = kind};
-    for (const Eigen::Matrix4f& pose : source->Propose(context)) {
-      if (out_of_time()) {
+    for (const Eigen::Matrix4f& pose : source.Propose(context)) {
+      if (within_budget && out_of_time()) {
         result.budget_spent = true;
         break;
       }
@@ -278,6 +282,20 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
     result.sources.push_back(record);
     result.hypotheses += record.hypotheses;
     context.best = probes[best].fine.transform;
+  };
+  std::vector<HypothesisSource> schedule{HypothesisSource::kNetwork};
+  for (size_t next = 0; next < schedule.size(); ++next) {
+    const HypothesisSource kind = schedule[next];
+    const bool wanted =
+        kind == HypothesisSource::kNetwork || (settings.sources & SourceBit(kind)) != 0;
+    if (!wanted) continue;
+    if (out_of_time()) {
+      result.budget_spent = true;
+      break;
+    }
+    const std::unique_ptr<PoseSource> source = MakePoseSource(kind);
+    if (source->anchored() && ran_from_best(kind)) continue;
+    probe_proposals(kind, *source, true);
     if (kind == HypothesisSource::kNetwork && next == 0) {
       const double score = probes.front().score.score;
       const bool plausible = score >= kPlausibleShareOfAccept * settings.accept_score;
@@ -287,10 +305,23 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
       schedule.insert(schedule.end(), then.begin(), then.end());
     }
     if (result.budget_spent) break;
-    flips_seen = flips_seen || kind == HypothesisSource::kSymmetricFlips;
     global_seen = global_seen || (kind != HypothesisSource::kNetwork && !source->anchored());
-    if (settings.stop_when_aligned && flips_seen && settled()) break;
+    if (!settings.stop_when_aligned || !settled()) continue;
+    // The stop needs the best pose's own flips ruled out (or tied): they run
+    // next when the best moved since they last did.
+    if (!flips_wanted || ran_from_best(HypothesisSource::kSymmetricFlips)) break;
+    schedule.insert(schedule.begin() + static_cast<std::ptrdiff_t>(next) + 1,
+                    HypothesisSource::kSymmetricFlips);
   }
+  // Whatever ended the probing, the answer's likeliest rival on a
+  // near-symmetric part is its own flip: when the best moved after the flips
+  // last ran (or they never did), they run from it now, past the budget (a
+  // handful of probes) though not past the deadline's half, so that no
+  // verdict is given without them.
+  if (flips_wanted && !ran_from_best(HypothesisSource::kSymmetricFlips) &&
+      (!input.deadline || Clock::now() < start + (*input.deadline - start) / 2))
+    probe_proposals(HypothesisSource::kSymmetricFlips,
+                    *MakePoseSource(HypothesisSource::kSymmetricFlips), false);
   result.probe_ms = watch.ElapsedMs();
 
   // The best distinct probes, refined fully on every fine-stage point and
@@ -361,8 +392,8 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
       off_estimate(*result.runner_up) < off_estimate(result.best))
     std::swap(result.best, *result.runner_up);
   result.verdict = Judge(result.best, result.runner_up ? &*result.runner_up : nullptr, settings);
-  result.best.fine.transform =
-      NearestEquivalent(result.best.fine.transform, input.estimate, input.cad);
+  result.best.fine.transform = NearestEquivalent(
+      result.best.fine.transform, result.best.score.score, input.estimate, input.cad, verifier);
   result.refine_ms = refine_watch.ElapsedMs();
   return result;
 }
