@@ -37,7 +37,8 @@ std::vector<BenchPair> MakeProtocolPairs(const ShapePool& pool, const ProtocolRe
                 [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
                   for (std::ptrdiff_t i = begin; i < end; ++i)
                     symmetries[static_cast<size_t>(i)] =
-                        FindSelfSymmetries(pool.shapes()[static_cast<size_t>(i)].surface);
+                        FindSelfSymmetries(pool.shapes()[static_cast<size_t>(i)].surface,
+                                           {.size_slack = kMeshSymmetrySlack});
                 });
   for (size_t s = 0; s < request.seeds.size(); ++s) {
     for (size_t i = 0; i < shapes; ++i) {

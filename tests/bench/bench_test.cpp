@@ -228,6 +228,7 @@ TEST_F(BenchScoring, WrongPoseFailsWithItsError) {
 
 TEST_F(BenchScoring, ClosestOfSeveralValidPosesAndSymmetryAxis) {
   // A second valid pose (the part turned 180 deg about z): an estimate equal to it succeeds.
+  pair_.ground_truth.resize(1);  // the generated pose alone, whatever the part's own symmetry
   Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
   turn.topLeftCorner<3, 3>() =
       Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -441,7 +442,9 @@ TEST(BenchMethods, AFlipTheCadCallsSymmetricButTheScanTellsApartIsNotReturned) {
       RunMethod(Method::kR3pmGicp, pair, target, registrar, settings, workspace, PairSeed(0, 0));
   ASSERT_TRUE(run.error.empty()) << run.error;
   const PairScore s = ScorePair(pair, target.tree, truth, run, Method::kR3pmGicp);
-  EXPECT_TRUE(s.success) << "RRE " << s.rre << " RTE " << s.rte;
+  // The bench counts the half turn right too (the CAD's check says the two are
+  // one placement); the answer is the generated pose, which the scan prefers.
+  EXPECT_TRUE(s.generated_pose_success) << "RRE " << s.rre << " RTE " << s.rte;
   EXPECT_NE(run.verdict, "rejected");
 }
 

@@ -137,12 +137,9 @@ std::shared_ptr<CadModel> FinishModel(std::shared_ptr<CadModel> model, const Poi
   model->shape = ComputeShapeSignature(evaluation, fine.points, model->fine_normals,
                                        model->fine_normals_oriented, model->bounding_box_diagonal);
   try {
-    // A tessellated mesh of a six-fold flange is not exactly six-fold; 0.2 % of
-    // the part's radius is below what a scan resolves (the bundled flange needs
-    // it on its default sample), so poses that far apart are not told apart.
-    constexpr double kTessellationSlack = 0.002;
+    // The bundled flange needs the slack on its default sample.
     model->symmetry =
-        FindSelfSymmetries(fine.points, {.size_slack = kTessellationSlack, .seed = settings.seed});
+        FindSelfSymmetries(fine.points, {.size_slack = kMeshSymmetrySlack, .seed = settings.seed});
   } catch (const Error&) {
     model->symmetry = {};  // too few or collinear points: not determined, reported as such
   }

@@ -27,6 +27,12 @@
 
 namespace r3pm {
 
+// The size_slack for a sample of a meshed part: a tessellated mesh of a
+// six-fold flange is not exactly six-fold, and 0.2 % of the part's radius is
+// below what a scan resolves, so poses that far apart are not told apart. The
+// CAD library and the benchmark's ground truth use it alike.
+inline constexpr double kMeshSymmetrySlack = 0.002;
+
 struct SelfSymmetryOptions {
   // A rotation is a symmetry when the turned sample's mean distance to the surface
   // is at most `tolerance` times the sampling baseline (the mean distance of
