@@ -142,7 +142,10 @@ class PairVotes final : public PoseSource {
     // part: the best-fitting few are also tried at the translation the vote at
     // their rotation finds.
     Ranked raw;
-    for (const PoseVote& vote : votes) raw.emplace_back(c.fitness(vote.pose), vote.pose);
+    for (const PoseVote& vote : votes) {
+      if (OutOfTime(c)) break;
+      raw.emplace_back(c.fitness(vote.pose), vote.pose);
+    }
     Ranked ranked = raw;
     for (const Eigen::Matrix4f& pose : BestFitting(raw, kPairRevoted)) {
       if (OutOfTime(c)) break;
