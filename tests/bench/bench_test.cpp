@@ -383,33 +383,43 @@ TEST(BenchMethods, HypothesesRescueAP2ScanWhoseFirstFitIsWrongYetFitsWell) {
   EXPECT_GE(network_only.rre, every_source.rre - 1.0) << "more sources made this pair worse";
 }
 
+// The P4 frame `index` of `--protocol p4 --data generated:5000000:200`, its
+// target prepared for r3pm+gicp with a budget no machine reaches.
+struct P4Frame {
+  explicit P4Frame(int index) : pool(ShapePoolSettings{}) {
+    pool.AddGeneratedParts(5'000'000, index + 1);
+    pair = MakeProtocolPairs(pool, Request(PairProtocol::kP4, {1})).at(static_cast<size_t>(index));
+    settings.r3pm.hypotheses.budget_ms = 60000;  // the same on every machine
+    target = PrepareTarget(pair, {Method::kR3pmGicp}, model.net.get(), settings);
+  }
+  ShapePool pool;
+  BenchPair pair;
+  LoadedModel model = LoadModelOrDefault(R3PM_DEFAULT_MODEL, true);
+  Registrar registrar{model.net};
+  MethodSettings settings;
+  PreparedTarget target;
+  NetWorkspace workspace;
+};
+
 TEST(BenchMethods, AFrameOfANearSymmetricPartStopsAmbiguousOnceNoRivalCanLead) {
   // part-5000001#1 of `--protocol p4 --data generated:5000000:200`: the frame
   // sees the part from a side where it and its flip fit alike, both scoring
   // above 1 - margin. The search stops there, before the budget, and probing
   // every source to the end gives the same verdict.
-  ShapePool pool{ShapePoolSettings{}};
-  pool.AddGeneratedParts(5'000'000, 2);
-  const BenchPair pair = MakeProtocolPairs(pool, Request(PairProtocol::kP4, {1})).at(1);
-  ASSERT_EQ(pair.name, "part-5000001#1");
-  const LoadedModel model = LoadModelOrDefault(R3PM_DEFAULT_MODEL, true);
-  const Registrar registrar(model.net);
-  MethodSettings settings;
-  settings.r3pm.hypotheses.budget_ms = 60000;  // the same on every machine
-  const PreparedTarget target = PrepareTarget(pair, {Method::kR3pmGicp}, model.net.get(), settings);
-  NetWorkspace workspace;
+  P4Frame f(1);
+  ASSERT_EQ(f.pair.name, "part-5000001#1");
   const auto run = [&](bool stop) {
-    RegistrationOptions options = settings.r3pm;
+    RegistrationOptions options = f.settings.r3pm;
     options.hypotheses.stop_when_aligned = stop;
     options.seed = PairSeed(0, 1);
     PointCloud scan;
-    scan.points = pair.source;
-    return registrar.Register(scan, *target.cad, options, &workspace);
+    scan.points = f.pair.source;
+    return f.registrar.Register(scan, *f.target.cad, options, &f.workspace);
   };
   const RegistrationResult stopped = run(true);
   EXPECT_EQ(stopped.verdict.status, VerdictStatus::kAmbiguous)
       << stopped.verdict.score << " margin " << stopped.verdict.margin;
-  EXPECT_GE(stopped.verdict.score, 1.0 - settings.r3pm.hypotheses.ambiguity_margin);
+  EXPECT_GE(stopped.verdict.score, 1.0 - f.settings.r3pm.hypotheses.ambiguity_margin);
   ASSERT_TRUE(stopped.runner_up.has_value());
   EXPECT_FALSE(stopped.record.budget_spent);
   const RegistrationResult full = run(false);
@@ -425,23 +435,15 @@ TEST(BenchMethods, AFlipTheCadCallsSymmetricButTheScanTellsApartIsNotReturned) {
   // frame sees the feature that tells the two apart (2 % of the scan off the
   // surface under the turn). The answer is the pose the scan explains, not
   // the equivalent nearest the network's estimate.
-  ShapePool pool{ShapePoolSettings{}};
-  pool.AddGeneratedParts(5'000'000, 1);
-  const BenchPair pair = MakeProtocolPairs(pool, Request(PairProtocol::kP4, {1})).at(0);
-  ASSERT_EQ(pair.name, "part-5000000#1");
-  const LoadedModel model = LoadModelOrDefault(R3PM_DEFAULT_MODEL, true);
-  const Registrar registrar(model.net);
-  MethodSettings settings;
-  settings.r3pm.hypotheses.budget_ms = 60000;  // the same on every machine
-  const PreparedTarget target = PrepareTarget(pair, {Method::kR3pmGicp}, model.net.get(), settings);
-  ASSERT_GT(target.cad->symmetry.transforms.size(), 1u)
+  P4Frame f(0);
+  ASSERT_EQ(f.pair.name, "part-5000000#1");
+  ASSERT_GT(f.target.cad->symmetry.transforms.size(), 1u)
       << "the CAD's check should find the near-symmetry this test is about";
-  const TruthFit truth = GroundTruthFit(pair, target.tree);
-  NetWorkspace workspace;
-  const MethodRun run =
-      RunMethod(Method::kR3pmGicp, pair, target, registrar, settings, workspace, PairSeed(0, 0));
+  const TruthFit truth = GroundTruthFit(f.pair, f.target.tree);
+  const MethodRun run = RunMethod(Method::kR3pmGicp, f.pair, f.target, f.registrar, f.settings,
+                                  f.workspace, PairSeed(0, 0));
   ASSERT_TRUE(run.error.empty()) << run.error;
-  const PairScore s = ScorePair(pair, target.tree, truth, run, Method::kR3pmGicp);
+  const PairScore s = ScorePair(f.pair, f.target.tree, truth, run, Method::kR3pmGicp);
   // The bench counts the half turn right too (the CAD's check says the two are
   // one placement); the answer is the generated pose, which the scan prefers.
   EXPECT_TRUE(s.generated_pose_success) << "RRE " << s.rre << " RTE " << s.rte;
