@@ -192,7 +192,9 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
       start + std::chrono::duration_cast<Clock::duration>(
                   std::chrono::duration<double, std::milli>(settings.budget_ms));
   // Leave at least half the time to the deadline for the final refinement and evaluation.
-  if (input.deadline) probe_until = std::min(probe_until, start + (*input.deadline - start) / 2);
+  const Clock::time_point probe_deadline =
+      input.deadline ? start + (*input.deadline - start) / 2 : Clock::time_point::max();
+  probe_until = std::min(probe_until, probe_deadline);
 
   SearchResult result;
   const Verifier verifier(input.verification_scan, input.cad, input.sensor, input.tau,
@@ -319,7 +321,7 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   // handful of probes) though not past the deadline's half, so that no
   // verdict is given without them.
   if (flips_wanted && !ran_from_best(HypothesisSource::kSymmetricFlips) &&
-      (!input.deadline || Clock::now() < start + (*input.deadline - start) / 2))
+      Clock::now() < probe_deadline)
     probe_proposals(HypothesisSource::kSymmetricFlips,
                     *MakePoseSource(HypothesisSource::kSymmetricFlips), false);
   result.probe_ms = watch.ElapsedMs();
