@@ -56,10 +56,22 @@ void GlobalHypotheses(benchmark::State& state, MicroWorld& world) {
 // network's estimate against the CAD's 4096-point fine sample, cells of half the
 // correspondence distance, twice the default voted starts as peaks. It does not
 // depend on N.
+// With `cluttered` (range 1 = 1), a third of the scan points lie on a support
+// plane three times the part's width, as a depth frame cropped loosely around
+// the part delivers: the vote space is then wider than the part.
 void TranslationVote(benchmark::State& state, MicroWorld& world) {
   const StageInputs& in = world.Inputs(state.range(0));
-  const Points moved = (in.coarse.topLeftCorner<3, 3>() * in.fine_source).colwise() +
-                       in.coarse.topRightCorner<3, 1>();
+  Points moved = (in.coarse.topLeftCorner<3, 3>() * in.fine_source).colwise() +
+                 in.coarse.topRightCorner<3, 1>();
+  if (state.range(1) == 1) {
+    const Eigen::Vector3f low = moved.rowwise().minCoeff(), high = moved.rowwise().maxCoeff();
+    const Eigen::Vector3f centre = 0.5f * (low + high), side = 3.0f * (high - low);
+    for (Eigen::Index i = 0; i < moved.cols(); i += 3) {
+      const float u = static_cast<float>((i * 7919) % 1000) / 1000.0f - 0.5f;
+      const float v = static_cast<float>((i * 104729) % 1000) / 1000.0f - 0.5f;
+      moved.col(i) << centre.x() + u * side.x(), centre.y() + v * side.y(), low.z();
+    }
+  }
   TranslationVoteOptions options;
   options.cell = 0.5 * FineSettings{}.max_correspondence_distance;
   options.max_peaks = 6;  // twice the translation-votes source's starts
@@ -158,8 +170,9 @@ void RegisterPipelineBenchmarks(MicroWorld& world) {
   each_n(benchmark::RegisterBenchmark("global_hypotheses", bind(GlobalHypotheses)));
   each_n(benchmark::RegisterBenchmark("cad_library_load", bind(CadLibraryLoad)));
   benchmark::RegisterBenchmark("translation_vote", bind(TranslationVote))
-      ->Arg(512)
-      ->ArgName("N")
+      ->Args({512, 0})
+      ->Args({512, 1})
+      ->ArgNames({"N", "cluttered"})
       ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("face_orientations", bind(FaceOrientations))
       ->Arg(512)

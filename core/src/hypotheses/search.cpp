@@ -126,20 +126,25 @@ Eigen::Matrix4f NearestEquivalent(const Eigen::Matrix4f& pose, double score,
   const auto off_deg = [&](const Eigen::Matrix4f& p) {
     return DegreesApart(p.topLeftCorner<3, 3>(), estimate.topLeftCorner<3, 3>());
   };
-  Eigen::Matrix4f nearest = pose;
-  double nearest_deg = off_deg(pose);
   // A turned part's turns about its axis are left alone: its verified
-  // symmetry allows a few percent of surface (bolt holes) to differ.
-  const auto consider = [&](const Eigen::Matrix4f& equivalent) {
-    const double deg = off_deg(equivalent);
-    if (deg < nearest_deg - 1e-6 &&
-        verifier.Score(equivalent, Verifier::Detail::kFull).score >= score - kEquivalentScore)
-      nearest = equivalent, nearest_deg = deg;
-  };
-  consider(pose);
-  for (const Eigen::Matrix4d& s : cad.symmetry.transforms)
-    consider((InverseRigid(n * s * n_inverse) * pose.cast<double>()).cast<float>());
-  return nearest;
+  // symmetry allows a few percent of surface (bolt holes) to differ. Nearest
+  // first, so the full score (the costly part) runs on as few as it takes.
+  std::vector<std::pair<double, Eigen::Matrix4f>> nearer;
+  const double pose_deg = off_deg(pose);
+  for (const Eigen::Matrix4d& s : cad.symmetry.transforms) {
+    const Eigen::Matrix4f equivalent =
+        (InverseRigid(n * s * n_inverse) * pose.cast<double>()).cast<float>();
+    if (const double deg = off_deg(equivalent); deg < pose_deg - 1e-6)
+      nearer.emplace_back(deg, equivalent);
+  }
+  std::vector<size_t> order(nearer.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return nearer[a].first < nearer[b].first; });
+  for (const size_t i : order)
+    if (verifier.Score(nearer[i].second, Verifier::Detail::kFull).score >= score - kEquivalentScore)
+      return nearer[i].second;
+  return pose;
 }
 
 }  // namespace
