@@ -225,7 +225,7 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   context.sensor = input.sensor;
   context.seed = input.seed;
   context.fitness = [&](const Eigen::Matrix4f& pose) {
-    return verifier.Score(pose, Verifier::Detail::kProbe).scan_share;
+    return verifier.ScanShare(pose, Verifier::Detail::kProbe);
   };
 
   std::vector<Candidate> probes;

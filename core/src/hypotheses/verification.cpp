@@ -243,10 +243,9 @@ double Verifier::SeenShare(const Eigen::Matrix4f& pose, Detail detail, double& s
   return visible > 0 ? static_cast<double>(explained) / static_cast<double>(visible) : 0;
 }
 
-VerificationScore Verifier::Score(const Eigen::Matrix4f& pose, Detail detail) const {
-  VerificationScore score;
+double Verifier::ScanShare(const Eigen::Matrix4f& pose, Detail detail) const {
   const Points& scan = detail == Detail::kProbe ? probe_scan_ : scan_;
-  // Scan side against the dense CAD sample, in CAD units.
+  // Against the dense CAD sample, in CAD units.
   const Similarity& n = cad_.normalization;
   const auto inverse_scale = static_cast<float>(1.0 / n.scale);
   const Eigen::Matrix3f r = pose.topLeftCorner<3, 3>() * inverse_scale;
@@ -256,8 +255,12 @@ VerificationScore Verifier::Score(const Eigen::Matrix4f& pose, Detail detail) co
   Eigen::Index inliers = 0;
   for (Eigen::Index i = 0; i < scan.cols(); ++i)
     inliers += cad_.evaluation_tree.AnyWithin(r * scan.col(i) + t, tau_cad);
-  score.scan_share =
-      scan.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(scan.cols()) : 0;
+  return scan.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(scan.cols()) : 0;
+}
+
+VerificationScore Verifier::Score(const Eigen::Matrix4f& pose, Detail detail) const {
+  VerificationScore score;
+  score.scan_share = ScanShare(pose, detail);
   if (!viewpoint_) {
     score.score = score.scan_share;
     return score;

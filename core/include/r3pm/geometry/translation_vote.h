@@ -21,7 +21,7 @@ struct TranslationVoteOptions {
   int min_separation = 3;         // between two peaks, in cells (Chebyshev; >= 3)
   Eigen::Index max_source = 256;  // points used of each cloud (evenly strided)
   Eigen::Index max_target = 1024;
-  Eigen::Index max_cells = 1 << 22;  // the cell grows until the grid fits
+  Eigen::Index max_cells = 1 << 20;  // the cell grows until the grid fits (4 MB of counts)
 };
 
 struct TranslationPeak {

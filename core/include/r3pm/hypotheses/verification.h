@@ -64,6 +64,8 @@ class Verifier {
 
   enum class Detail { kProbe, kFull };
   VerificationScore Score(const Eigen::Matrix4f& pose, Detail detail) const;
+  // Score's scan share alone: what ranks many candidate poses cheaply.
+  double ScanShare(const Eigen::Matrix4f& pose, Detail detail) const;
 
   double tau() const { return tau_; }
   const ScanNoise& noise() const { return noise_; }
