@@ -71,7 +71,11 @@ TEST_F(VerificationTest, TheTruePoseExplainsTheFrameFromBothSides) {
     EXPECT_LT(s.seen_through, 0.05) << seed;
     EXPECT_NEAR(s.score, std::sqrt(s.scan_share * s.seen_share), 1e-12) << seed;
     // A probe scores a subset: close to the full score.
-    EXPECT_NEAR(verifier.Score(f.truth, Verifier::Detail::kProbe).score, s.score, 0.1) << seed;
+    const VerificationScore probe = verifier.Score(f.truth, Verifier::Detail::kProbe);
+    EXPECT_NEAR(probe.score, s.score, 0.1) << seed;
+    // The scan share alone, as the sources rank poses by, is the score's own.
+    EXPECT_EQ(verifier.ScanShare(f.truth, Verifier::Detail::kFull), s.scan_share) << seed;
+    EXPECT_EQ(verifier.ScanShare(f.truth, Verifier::Detail::kProbe), probe.scan_share) << seed;
   }
 }
 
