@@ -385,10 +385,12 @@ TEST(BenchMethods, HypothesesRescueAP2ScanWhoseFirstFitIsWrongYetFitsWell) {
 
 // The P4 frame `index` of `--protocol p4 --data generated:5000000:200`, its
 // target prepared for r3pm+gicp with a budget no machine reaches.
+// The frame of the generated part `part` (its seed), as
+// `--protocol p4 --data generated:PART:1` makes it.
 struct P4Frame {
-  explicit P4Frame(int index) : pool(ShapePoolSettings{}) {
-    pool.AddGeneratedParts(5'000'000, index + 1);
-    pair = MakeProtocolPairs(pool, Request(PairProtocol::kP4, {1})).at(static_cast<size_t>(index));
+  explicit P4Frame(uint64_t part) : pool(ShapePoolSettings{}) {
+    pool.AddGeneratedParts(part, 1);
+    pair = MakeProtocolPairs(pool, Request(PairProtocol::kP4, {1})).at(0);
     settings.r3pm.hypotheses.budget_ms = 60000;  // the same on every machine
     target = PrepareTarget(pair, {Method::kR3pmGicp}, model.net.get(), settings);
   }
@@ -408,7 +410,7 @@ TEST(BenchMethods, AFrameOfANearSymmetricPartStopsAmbiguousOnceNoRivalCanLead) {
   // the flip's rival or not). Whatever the build, the early stop gives the
   // verdict that probing every source to the end gives; when that verdict is
   // ambiguous at 1 - margin, it comes with fewer probes.
-  P4Frame f(1);
+  P4Frame f(5'000'001);
   ASSERT_EQ(f.pair.name, "part-5000001#1");
   const auto run = [&](bool stop) {
     RegistrationOptions options = f.settings.r3pm;
@@ -439,7 +441,7 @@ TEST(BenchMethods, AFlipTheCadCallsSymmetricButTheScanTellsApartIsNotReturned) {
   // frame sees the feature that tells the two apart (2 % of the scan off the
   // surface under the turn). The answer is the pose the scan explains, not
   // the equivalent nearest the network's estimate.
-  P4Frame f(0);
+  P4Frame f(5'000'000);
   ASSERT_EQ(f.pair.name, "part-5000000#1");
   ASSERT_GT(f.target.cad->symmetry.transforms.size(), 1u)
       << "the CAD's check should find the near-symmetry this test is about";
@@ -451,6 +453,23 @@ TEST(BenchMethods, AFlipTheCadCallsSymmetricButTheScanTellsApartIsNotReturned) {
   // The bench counts the half turn right too (the CAD's check says the two are
   // one placement); the answer is the generated pose, which the scan prefers.
   EXPECT_TRUE(s.generated_pose_success) << "RRE " << s.rre << " RTE " << s.rte;
+  EXPECT_NE(run.verdict, "rejected");
+}
+
+TEST(BenchMethods, OfTwoPlacementsThatTieTheAnswerIsTheOneTheScanLiesCloserOn) {
+  // part-5000016#1 of `--protocol p4 --data generated:5000000:200`: the frame
+  // sees the part from a side where its half turn also lays the scan within
+  // tau of the surface, so both score within the margin; under the half turn
+  // the points sit further from it. The truth comes first, whatever the
+  // network's estimate was nearer.
+  P4Frame f(5'000'016);
+  ASSERT_EQ(f.pair.name, "part-5000016#1");
+  const TruthFit truth = GroundTruthFit(f.pair, f.target.tree);
+  const MethodRun run = RunMethod(Method::kR3pmGicp, f.pair, f.target, f.registrar, f.settings,
+                                  f.workspace, PairSeed(0, 0));
+  ASSERT_TRUE(run.error.empty()) << run.error;
+  const PairScore s = ScorePair(f.pair, f.target.tree, truth, run, Method::kR3pmGicp);
+  EXPECT_TRUE(s.success) << "RRE " << s.rre << " RTE " << s.rte << ", verdict " << run.verdict;
   EXPECT_NE(run.verdict, "rejected");
 }
 

@@ -106,6 +106,29 @@ TEST_F(VerificationTest, APartTurnedEndForEndScoresBelowTheTruth) {
   EXPECT_GE(separated, 7) << "of 9 flips, most must score clearly below the truth";
 }
 
+TEST_F(VerificationTest, TheTruncatedResidualGrowsAsTheScanLeavesTheSurface) {
+  // Shifted by a fifth, then half, of tau: every point still lies within tau
+  // of the part, so the share barely moves, but the residual tells them apart.
+  const Frame f = MakeFrame(7);
+  const Verifier verifier(f.scan, *cad_, f.sensor, Tau(), 256);
+  const auto shifted = [&](double by) {
+    Eigen::Matrix4f pose = f.truth;
+    pose.topRightCorner<3, 1>() +=
+        static_cast<float>(by * verifier.tau()) * cad_->principal_axes.col(2).normalized();
+    return pose;
+  };
+  const double truth = verifier.TruncatedResidual(f.truth);
+  const double near = verifier.TruncatedResidual(shifted(0.2));
+  const double further = verifier.TruncatedResidual(shifted(0.5));
+  EXPECT_GE(truth, 0.0);
+  EXPECT_LT(truth, near);
+  EXPECT_LT(near, further);
+  // Far from the part no point is within tau: the cost saturates at 1.
+  Eigen::Matrix4f away = f.truth;
+  away.topRightCorner<3, 1>() += Eigen::Vector3f(50, 0, 0);
+  EXPECT_DOUBLE_EQ(verifier.TruncatedResidual(away), 1.0);
+}
+
 TEST_F(VerificationTest, AScanInAnotherFrameHasNoViewpoint) {
   // The same frame moved by a rigid motion: its origin is no longer the sensor,
   // and seen from there the scan hides parts of itself.

@@ -386,17 +386,14 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   if (!runner_up)
     runner_up = RunnerUp(probes, by_probe, result.best, input.cad, distinct_translation);
   if (runner_up) result.runner_up = *runner_up;
-  // Two placements the scan cannot tell apart (within the margin): the one
-  // nearer the estimate first. A partial view of a near-symmetric part fits its
-  // flip about as well as the truth; the estimate (the caller's guess, or the
-  // network's) is the evidence left.
-  const auto off_estimate = [&](const Candidate& c) {
-    return DegreesApart(c.fine.transform.topLeftCorner<3, 3>(),
-                        input.estimate.topLeftCorner<3, 3>());
-  };
+  // Two placements that the score cannot tell apart (within the margin): first
+  // the one the scan lies closer on. A partial view of a near-symmetric part
+  // lays its points within tau of the part under either, but under the wrong
+  // one they sit further from the surface where its features differ.
   if (result.runner_up &&
       result.runner_up->score.score >= result.best.score.score - settings.ambiguity_margin &&
-      off_estimate(*result.runner_up) < off_estimate(result.best))
+      verifier.TruncatedResidual(result.runner_up->fine.transform) <
+          verifier.TruncatedResidual(result.best.fine.transform))
     std::swap(result.best, *result.runner_up);
   result.verdict = Judge(result.best, result.runner_up ? &*result.runner_up : nullptr, settings);
   result.best.fine.transform = NearestEquivalent(

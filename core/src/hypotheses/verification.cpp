@@ -258,6 +258,22 @@ double Verifier::ScanShare(const Eigen::Matrix4f& pose, Detail detail) const {
   return scan.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(scan.cols()) : 0;
 }
 
+double Verifier::TruncatedResidual(const Eigen::Matrix4f& pose) const {
+  const Similarity& n = cad_.normalization;
+  const auto inverse_scale = static_cast<float>(1.0 / n.scale);
+  const Eigen::Matrix3f r = pose.topLeftCorner<3, 3>() * inverse_scale;
+  const Eigen::Vector3f t =
+      (pose.topRightCorner<3, 1>() - n.translation.cast<float>()) * inverse_scale;
+  const auto tau_cad = static_cast<float>(tau_ / n.scale);
+  const float cap = tau_cad * tau_cad;
+  double sum = 0;
+  for (Eigen::Index i = 0; i < scan_.cols(); ++i) {
+    const Neighbor nearest = cad_.evaluation_tree.Nearest(r * scan_.col(i) + t);
+    sum += std::min(nearest.squared_distance, cap) / cap;
+  }
+  return scan_.cols() > 0 ? sum / static_cast<double>(scan_.cols()) : 1.0;
+}
+
 VerificationScore Verifier::Score(const Eigen::Matrix4f& pose, Detail detail) const {
   VerificationScore score;
   score.scan_share = ScanShare(pose, detail);

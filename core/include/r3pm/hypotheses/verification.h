@@ -66,6 +66,11 @@ class Verifier {
   VerificationScore Score(const Eigen::Matrix4f& pose, Detail detail) const;
   // Score's scan share alone: what ranks many candidate poses cheaply.
   double ScanShare(const Eigen::Matrix4f& pose, Detail detail) const;
+  // Mean over the scan of min(d^2, tau^2) / tau^2, d the distance to the CAD
+  // sample (MSAC's cost): 0 for a perfect fit, 1 for no point within tau. It
+  // tells apart two poses whose shares within tau tie: the one the scan lies
+  // closer on.
+  double TruncatedResidual(const Eigen::Matrix4f& pose) const;
 
   double tau() const { return tau_; }
   const ScanNoise& noise() const { return noise_; }
