@@ -47,6 +47,21 @@ Points Strided(const Points& points, Eigen::Index count) {
   return out;
 }
 
+// A pose followed by the CAD's denormalization: the normalized scan into CAD
+// units, where the dense CAD sample (the scan side's reference) lies.
+struct InCadUnits {
+  InCadUnits(const Eigen::Matrix4f& pose, const Similarity& n, double tau_normalized)
+      : inverse_scale(static_cast<float>(1.0 / n.scale)),
+        r(pose.topLeftCorner<3, 3>() * inverse_scale),
+        t((pose.topRightCorner<3, 1>() - n.translation.cast<float>()) * inverse_scale),
+        tau(static_cast<float>(tau_normalized / n.scale)) {}
+  Eigen::Vector3f operator()(const Eigen::Vector3f& p) const { return r * p + t; }
+  float inverse_scale;
+  Eigen::Matrix3f r;
+  Eigen::Vector3f t;
+  float tau;  // CAD units
+};
+
 }  // namespace
 
 ScanNoise EstimateScanNoise(const Points& scan, int samples, int neighbours) {
@@ -245,32 +260,19 @@ double Verifier::SeenShare(const Eigen::Matrix4f& pose, Detail detail, double& s
 
 double Verifier::ScanShare(const Eigen::Matrix4f& pose, Detail detail) const {
   const Points& scan = detail == Detail::kProbe ? probe_scan_ : scan_;
-  // Against the dense CAD sample, in CAD units.
-  const Similarity& n = cad_.normalization;
-  const auto inverse_scale = static_cast<float>(1.0 / n.scale);
-  const Eigen::Matrix3f r = pose.topLeftCorner<3, 3>() * inverse_scale;
-  const Eigen::Vector3f t =
-      (pose.topRightCorner<3, 1>() - n.translation.cast<float>()) * inverse_scale;
-  const auto tau_cad = static_cast<float>(tau_ / n.scale);
+  const InCadUnits to_cad(pose, cad_.normalization, tau_);
   Eigen::Index inliers = 0;
   for (Eigen::Index i = 0; i < scan.cols(); ++i)
-    inliers += cad_.evaluation_tree.AnyWithin(r * scan.col(i) + t, tau_cad);
+    inliers += cad_.evaluation_tree.AnyWithin(to_cad(scan.col(i)), to_cad.tau);
   return scan.cols() > 0 ? static_cast<double>(inliers) / static_cast<double>(scan.cols()) : 0;
 }
 
 double Verifier::TruncatedResidual(const Eigen::Matrix4f& pose) const {
-  const Similarity& n = cad_.normalization;
-  const auto inverse_scale = static_cast<float>(1.0 / n.scale);
-  const Eigen::Matrix3f r = pose.topLeftCorner<3, 3>() * inverse_scale;
-  const Eigen::Vector3f t =
-      (pose.topRightCorner<3, 1>() - n.translation.cast<float>()) * inverse_scale;
-  const auto tau_cad = static_cast<float>(tau_ / n.scale);
-  const float cap = tau_cad * tau_cad;
+  const InCadUnits to_cad(pose, cad_.normalization, tau_);
+  const float cap = to_cad.tau * to_cad.tau;
   double sum = 0;
-  for (Eigen::Index i = 0; i < scan_.cols(); ++i) {
-    const Neighbor nearest = cad_.evaluation_tree.Nearest(r * scan_.col(i) + t);
-    sum += std::min(nearest.squared_distance, cap) / cap;
-  }
+  for (Eigen::Index i = 0; i < scan_.cols(); ++i)
+    sum += std::min(cad_.evaluation_tree.Nearest(to_cad(scan_.col(i))).squared_distance, cap) / cap;
   return scan_.cols() > 0 ? sum / static_cast<double>(scan_.cols()) : 1.0;
 }
 
