@@ -1,5 +1,6 @@
 #include "bench/methods.h"
 
+#include <algorithm>
 #include <optional>
 
 #include "r3pm/common/error.h"
@@ -80,6 +81,15 @@ MethodRun RunR3pm(bool refine, const BenchPair& pair, const PreparedTarget& targ
   run.seen_through = r.verification.visibility ? r.verification.seen_through : -1;
   run.tolerance_ratio = r.record.verification_tolerance / r.quality.tau;
   run.hypotheses = r.record.hypotheses;
+  if (r.runner_up) run.runner_up = r.runner_up->transform;
+  for (const SourceRecord& record : r.record.sources) {
+    const std::string name = ToString(record.source);
+    auto same = [&](const SourceSpend& spend) { return spend.source == name; };
+    auto it = std::find_if(run.sources.begin(), run.sources.end(), same);
+    if (it == run.sources.end()) it = run.sources.insert(run.sources.end(), {.source = name});
+    it->ms += record.ms;
+    it->hypotheses += record.hypotheses;
+  }
   return run;
 }
 

@@ -16,6 +16,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -76,6 +77,14 @@ struct StageTime {
   double ms = 0;
 };
 
+// What one pose source of the hypotheses stage took in one registration (all
+// its runs together).
+struct SourceSpend {
+  std::string source;
+  double ms = 0;
+  int hypotheses = 0;
+};
+
 struct MethodRun {
   Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // source -> target
   double total_ms = 0;
@@ -88,6 +97,10 @@ struct MethodRun {
   // The winner's two sides, and the verification tolerance over the requested one.
   double scan_share = 0, seen_share = 0, seen_through = 0, tolerance_ratio = 0;
   int hypotheses = 0;
+  // r3pm methods: the best placement other than the answer, source -> target,
+  // when the search found one (an ambiguous verdict returns both).
+  std::optional<Eigen::Matrix4d> runner_up;
+  std::vector<SourceSpend> sources;  // r3pm methods, in the order they first ran
 };
 
 // `workspace` is reused across pairs, as a server worker reuses its own.

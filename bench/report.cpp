@@ -1,8 +1,11 @@
 #include "bench/report.h"
 
+#include <algorithm>
 #include <iomanip>
 #include <sstream>
 #include <tuple>
+#include <utility>
+#include <vector>
 
 namespace r3pm::bench {
 namespace {
@@ -97,6 +100,9 @@ nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodRepor
                  {"aligned_correct", m.aligned_correct},
                  {"false_accepts_of_aligned", m.false_accepts},
                  {"ambiguous", m.ambiguous},
+                 {"ambiguous_truth_returned", m.ambiguous_truth_returned},
+                 {"source_ms_mean", m.source_ms_mean},
+                 {"source_hypotheses_mean", m.source_hypotheses_mean},
                  {"rejected", m.rejected},
                  {"wrong_part_pairs", m.wrong_part_pairs},
                  {"wrong_part_rejected", m.wrong_part_rejected},
@@ -136,6 +142,7 @@ nlohmann::ordered_json ToJson(const RunInfo& info, const std::vector<MethodRepor
       per_pair.back()["verdict_margin"] = s.verdict_margin;
       per_pair.back()["winner"] = s.winner;
       per_pair.back()["hypotheses"] = s.hypotheses;
+      per_pair.back()["runner_up_success"] = s.runner_up_success;
       per_pair.back()["scan_share"] = s.scan_share;
       per_pair.back()["seen_share"] = s.seen_share;
       per_pair.back()["seen_through"] = s.seen_through;
@@ -184,18 +191,31 @@ std::string ToMarkdown(const RunInfo& info, const std::vector<MethodReport>& met
   for (const auto& [name, m] : methods) verdicts = verdicts || m.verdict_pairs > 0;
   if (verdicts) {
     md << "\n| method | time ms p95 | aligned and correct | false accepts (of aligned) | ambiguous "
-          "| rejected | "
-          "wrong part rejected |\n|---|---|---|---|---|---|---|\n";
+          "| ambiguous, the truth one of the two | rejected | "
+          "wrong part rejected |\n|---|---|---|---|---|---|---|---|\n";
     for (const auto& [name, m] : methods) {
       if (m.verdict_pairs == 0) continue;
       md << "| " << name << " | " << Fixed(m.time_ms_p95, 1) << " | "
          << Fixed(100 * m.aligned_correct, 1) << " % | " << Fixed(100 * m.false_accepts, 1)
-         << " % | " << Fixed(100 * m.ambiguous, 1) << " % | " << Fixed(100 * m.rejected, 1)
+         << " % | " << Fixed(100 * m.ambiguous, 1) << " % | "
+         << Fixed(100 * m.ambiguous_truth_returned, 1) << " % | " << Fixed(100 * m.rejected, 1)
          << " % | "
          << (m.wrong_part_pairs > 0 ? Fixed(100 * m.wrong_part_rejected, 1) + " % (" +
                                           std::to_string(m.wrong_part_pairs) + ")"
                                     : std::string("not run"))
          << " |\n";
+    }
+    for (const auto& [name, m] : methods) {
+      if (m.source_ms_mean.empty()) continue;
+      std::vector<std::pair<std::string, double>> by_time(m.source_ms_mean.begin(),
+                                                          m.source_ms_mean.end());
+      std::stable_sort(by_time.begin(), by_time.end(),
+                       [](const auto& a, const auto& b) { return a.second > b.second; });
+      md << "\n" << name << ", the hypotheses stage by pose source (mean per pair: ms / probes):";
+      for (const auto& [source, ms] : by_time)
+        md << " " << source << " " << Fixed(ms, 1) << " / "
+           << Fixed(m.source_hypotheses_mean.at(source), 1) << ";";
+      md << "\n";
     }
   }
   const std::vector<BaselineComparison> comparisons = CompareWithBaselines(methods);

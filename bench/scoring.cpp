@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <tuple>
 #include <utility>
 
 #include "r3pm/common/rigid.h"
@@ -80,10 +81,10 @@ PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, const Trut
   s.seen_through = run.seen_through;
   s.tolerance_ratio = run.tolerance_ratio;
   s.hypotheses = run.hypotheses;
+  s.sources = run.sources;
 
-  const Eigen::Matrix4d& est = run.transform;
   const Eigen::Vector3d centre = pair.centre ? *pair.centre : Centroid(pair.target).cast<double>();
-  const auto pose_error = [&](const Eigen::Matrix4d& gt, bool by_axis) {
+  const auto pose_error = [&](const Eigen::Matrix4d& gt, const Eigen::Matrix4d& est, bool by_axis) {
     const Eigen::Matrix3d r_gt = gt.topLeftCorner<3, 3>(), r_est = est.topLeftCorner<3, 3>();
     // A turned part is right whenever its axis is: compare the axis seen from the source.
     const double rre = by_axis ? AngleDeg(r_gt.transpose() * *pair.symmetry_axis,
@@ -96,15 +97,26 @@ PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, const Trut
             : TranslationError(gt.topRightCorner<3, 1>(), est.topRightCorner<3, 1>());
     return std::pair{rre, rte};
   };
-  bool first = true;
-  for (const Eigen::Matrix4d& gt : pair.ground_truth) {
-    const auto [rre, rte] = pose_error(gt, pair.symmetry_axis.has_value());
-    if (first || rre < s.rre) s.rre = rre, s.rte = rte;
-    first = false;
-  }
-  const auto [generated_rre, generated_rte] = pose_error(pair.ground_truth.front(), false);
+  // The error against the closest valid pose.
+  const auto closest_error = [&](const Eigen::Matrix4d& est) {
+    std::pair<double, double> closest{0.0, 0.0};
+    bool first = true;
+    for (const Eigen::Matrix4d& gt : pair.ground_truth) {
+      const auto error = pose_error(gt, est, pair.symmetry_axis.has_value());
+      if (first || error.first < closest.first) closest = error;
+      first = false;
+    }
+    return closest;
+  };
+  const auto correct = [](const std::pair<double, double>& error) {
+    return error.first < kSuccessRreDeg && error.second < kSuccessRte;
+  };
+  const Eigen::Matrix4d& est = run.transform;
+  std::tie(s.rre, s.rte) = closest_error(est);
+  if (run.runner_up)
+    s.runner_up_success = run.error.empty() && correct(closest_error(*run.runner_up));
   s.generated_pose_success =
-      run.error.empty() && generated_rre < kSuccessRreDeg && generated_rte < kSuccessRte;
+      run.error.empty() && correct(pose_error(pair.ground_truth.front(), est, false));
   const Points aligned = TransformPoints(est, pair.source);
   const AlignmentQuality loose = EvaluateAlignment(aligned, pair.target, target_tree, kLooseTau);
   const AlignmentQuality tight = EvaluateAlignment(
@@ -114,7 +126,7 @@ PairScore ScorePair(const BenchPair& pair, const KdTree& target_tree, const Trut
   s.inlier_rmse_loose = loose.inlier_rmse;
   s.fitness_tight = tight.fitness;
   s.inlier_rmse_tight = tight.inlier_rmse;
-  s.success = run.error.empty() && s.rre < kSuccessRreDeg && s.rte < kSuccessRte;
+  s.success = run.error.empty() && correct({s.rre, s.rte});
   s.symmetric_success = run.error.empty() && s.chamfer <= 1.1 * truth.chamfer + 0.005;
   s.truth_fitness_tight = truth.fitness_tight;
   return s;
@@ -127,13 +139,19 @@ MethodSummary Summarize(const std::vector<PairScore>& scores, int seeds) {
   std::vector<double> rre, rte, chamfer, fl, ft, rl, rt, time;
   std::map<std::string, std::vector<double>> stages;
   int ok = 0, sym_ok = 0, generated_ok = 0;
-  int aligned = 0, aligned_correct = 0, ambiguous = 0, rejected = 0, wrong_part_rejected = 0;
+  int aligned = 0, aligned_correct = 0, ambiguous = 0, truth_returned = 0, rejected = 0,
+      wrong_part_rejected = 0;
   for (const auto& s : scores) {
     if (!s.verdict.empty()) {
       ++m.verdict_pairs;
       aligned += s.verdict == "aligned";
       aligned_correct += s.verdict == "aligned" && s.success;
       ambiguous += s.verdict == "ambiguous";
+      truth_returned += s.verdict == "ambiguous" && (s.success || s.runner_up_success);
+      for (const SourceSpend& spend : s.sources) {
+        m.source_ms_mean[spend.source] += spend.ms;
+        m.source_hypotheses_mean[spend.source] += spend.hypotheses;
+      }
       rejected += s.verdict == "rejected";
     }
     if (!s.wrong_part_verdict.empty()) {
@@ -178,11 +196,12 @@ MethodSummary Summarize(const std::vector<PairScore>& scores, int seeds) {
   m.time_ms_p90 = Percentile(time, 90);
   m.time_ms_p95 = Percentile(time, 95);
   if (m.verdict_pairs > 0) {
-    const auto share = [&](int n) {
-      return static_cast<double>(n) / static_cast<double>(m.verdict_pairs);
-    };
+    const auto share = [&](double n) { return n / static_cast<double>(m.verdict_pairs); };
     m.aligned_correct = share(aligned_correct);
     m.ambiguous = share(ambiguous);
+    m.ambiguous_truth_returned = share(truth_returned);
+    for (auto& [source, ms] : m.source_ms_mean) ms = share(ms);
+    for (auto& [source, n] : m.source_hypotheses_mean) n = share(n);
     m.rejected = share(rejected);
     m.false_accepts =
         aligned > 0 ? static_cast<double>(aligned - aligned_correct) / static_cast<double>(aligned)

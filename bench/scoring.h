@@ -31,6 +31,9 @@ struct PairScore {
   // Success against the generated pose alone (the first ground truth, full
   // rotation), as if the part had no symmetry: the figure before valid poses were listed.
   bool generated_pose_success = false;
+  // The runner-up (r3pm methods, when one was found) is right: an ambiguous
+  // verdict returns both, so the client still holds the truth.
+  bool runner_up_success = false;
   double truth_fitness_tight = 0;  // fitness (tight tau) under the ground truth, for comparison
   double time_ms = 0;
   std::vector<StageTime> stages;
@@ -41,6 +44,7 @@ struct PairScore {
   double verdict_score = 0, verdict_margin = 0, wrong_part_score = 0;
   double scan_share = 0, seen_share = 0, seen_through = 0, tolerance_ratio = 0;
   int hypotheses = 0;
+  std::vector<SourceSpend> sources;  // r3pm methods: time and probes per pose source
 };
 
 // How well the scan fits under its first ground-truth pose, computed once per
@@ -70,6 +74,11 @@ struct MethodSummary {
   int verdict_pairs = 0, wrong_part_pairs = 0;
   double aligned_correct = 0, false_accepts = 0, ambiguous = 0, rejected = 0,
          wrong_part_rejected = 0;
+  // Ambiguous verdicts whose answer or runner-up is right.
+  double ambiguous_truth_returned = 0;
+  // Per pose source, means over the pairs with a verdict (a source that did not
+  // run counts 0): they add up to the hypotheses stage's mean.
+  std::map<std::string, double> source_ms_mean, source_hypotheses_mean;
 };
 
 // std is over the per-seed means when there are 2+ seeds (the paper's +-), else over pairs.

@@ -277,6 +277,51 @@ TEST_F(BenchScoring, SummaryOverSeedsAndPairs) {
   EXPECT_EQ(j["per_pair"].size(), 6u);
 }
 
+TEST_F(BenchScoring, AnAmbiguousVerdictHoldsTheTruthWhenEitherOfItsTwoPosesIsRight) {
+  Eigen::Matrix4d off = pair_.ground_truth.front();
+  off.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitX()).toRotationMatrix() *
+                              off.topLeftCorner<3, 3>();
+  const auto run = [&](const Eigen::Matrix4d& answer, std::optional<Eigen::Matrix4d> runner_up) {
+    MethodRun r;
+    r.transform = answer;
+    r.runner_up = runner_up;
+    r.verdict = "ambiguous";
+    PairScore s = ScorePair(pair_, tree_, truth_, r, Method::kR3pmGicp);
+    return s;
+  };
+  const PairScore wrong_first = run(off, pair_.ground_truth.front());
+  EXPECT_FALSE(wrong_first.success);
+  EXPECT_TRUE(wrong_first.runner_up_success);
+  const PairScore both_wrong = run(off, off);
+  EXPECT_FALSE(both_wrong.success);
+  EXPECT_FALSE(both_wrong.runner_up_success);
+  const PairScore alone = run(off, std::nullopt);
+  EXPECT_FALSE(alone.runner_up_success);
+  PairScore aligned = run(pair_.ground_truth.front(), off);
+  aligned.verdict = "aligned";
+  // Of three ambiguous verdicts, one holds the truth; the aligned one is not counted.
+  const MethodSummary m = Summarize({wrong_first, both_wrong, alone, aligned}, 1);
+  EXPECT_DOUBLE_EQ(m.ambiguous, 0.75);
+  EXPECT_DOUBLE_EQ(m.ambiguous_truth_returned, 0.25);
+}
+
+TEST_F(BenchScoring, PoseSourcesAreSummedPerPairAndAveragedOverThePairs) {
+  PairScore a = Score(pair_.ground_truth.front());
+  a.verdict = "aligned";
+  a.sources = {{.source = "network", .ms = 3.0, .hypotheses = 1},
+               {.source = "symmetric-flips", .ms = 6.0, .hypotheses = 4}};
+  PairScore b = a;
+  b.sources = {{.source = "network", .ms = 5.0, .hypotheses = 1}};
+  const MethodSummary m = Summarize({a, b}, 1);
+  EXPECT_DOUBLE_EQ(m.source_ms_mean.at("network"), 4.0);
+  EXPECT_DOUBLE_EQ(m.source_ms_mean.at("symmetric-flips"), 3.0);  // did not run for b: 0
+  EXPECT_DOUBLE_EQ(m.source_hypotheses_mean.at("symmetric-flips"), 2.0);
+  RunInfo info;
+  info.protocol = "p4";
+  const std::string md = ToMarkdown(info, {{"r3pm+gicp", m}});
+  EXPECT_NE(md.find("network 4.0 / 1.0; symmetric-flips 3.0 / 2.0;"), std::string::npos) << md;
+}
+
 TEST(BenchReport, R3pmIsComparedWithTheFastestBaselineThatReachesItsSuccess) {
   const auto method = [](const std::string& name, double success, double ms) {
     MethodReport r;
