@@ -228,6 +228,52 @@ TEST(KdTree, AnyWithinIsTheNearestPointWithinTheRadius) {
   EXPECT_FALSE(tree.AnyWithin(Eigen::Vector3f(50, 50, 50), 1.0f));
 }
 
+// NearestWithin is Nearest cut at the radius: the same distance inside it
+// (and the same point, ties aside), none beyond it.
+void ExpectNearestWithinIsNearestCutAtTheRadius(const Points& points, const Points& queries,
+                                                float radius) {
+  const KdTree tree(points);
+  size_t inside = 0;
+  for (Eigen::Index j = 0; j < queries.cols(); ++j) {
+    const Neighbor nearest = tree.Nearest(queries.col(j));
+    const Neighbor within = tree.NearestWithin(queries.col(j), radius);
+    if (nearest.squared_distance <= radius * radius) {
+      ++inside;
+      ASSERT_GE(within.index, 0) << "query " << j;
+      EXPECT_EQ(within.squared_distance, nearest.squared_distance) << "query " << j;
+      EXPECT_FLOAT_EQ((points.col(within.index) - queries.col(j)).squaredNorm(),
+                      within.squared_distance);
+    } else {
+      EXPECT_EQ(within.index, -1) << "query " << j;
+      EXPECT_EQ(within.squared_distance, std::numeric_limits<float>::infinity());
+    }
+  }
+  EXPECT_GT(inside, 0u) << "no query was covered: the test would not see a missed point";
+  EXPECT_LT(inside, static_cast<size_t>(queries.cols()))
+      << "every query was covered: the test would not see a false hit";
+}
+
+TEST(KdTree, NearestWithinIsTheNearestPointCutAtTheRadius) {
+  ExpectNearestWithinIsNearestCutAtTheRadius(RandomCloud(3000, 41), RandomCloud(400, 42, 1.5),
+                                             0.05f);
+  ExpectNearestWithinIsNearestCutAtTheRadius(RandomCloud(3000, 41), RandomCloud(400, 42, 1.5),
+                                             0.2f);
+  // Lattice queries half a step off along x lie exactly at the radius: found.
+  Points moved = LatticeCloud(100, 10);
+  for (Eigen::Index j = 0; j < moved.cols(); ++j)
+    moved.col(j) += Eigen::Vector3f(0.5f, j % 2 ? 0.5f : 0.0f, 0.0f);
+  ExpectNearestWithinIsNearestCutAtTheRadius(LatticeCloud(1500, 9), moved, 0.5f);
+  const Points points = RandomCloud(100, 43);
+  const KdTree tree(points);
+  EXPECT_EQ(tree.NearestWithin(points.col(7), 0.0f).index, 7);
+  EXPECT_EQ(tree.NearestWithin(Eigen::Vector3f(50, 50, 50), 1.0f).index, -1);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(tree.NearestWithin(Eigen::Vector3f::Zero(), -0.1f), Error);
+  EXPECT_THROW(tree.NearestWithin(Eigen::Vector3f::Zero(), nan), Error);
+  EXPECT_THROW(tree.NearestWithin(Eigen::Vector3f(nan, 0, 0), 0.5f), Error);
+  EXPECT_THROW(KdTree().NearestWithin(Eigen::Vector3f::Zero(), 0.5f), Error);
+}
+
 TEST(KdTree, AnyWithinRejectsBadArguments) {
   const KdTree tree(RandomCloud(10, 34));
   const float nan = std::numeric_limits<float>::quiet_NaN();

@@ -5,6 +5,7 @@
 #include <thread>
 #include <vector>
 
+#include "r3pm/common/random.h"
 #include "r3pm/geometry/sampling.h"
 #include "r3pm/refine/fine_registration.h"
 #include "r3pm/synth/scan_simulator.h"
@@ -91,6 +92,31 @@ TEST(FineRegistration, PreparedSourceMatchesAFreshOneExactly) {
       EXPECT_EQ(prepared.mean_squared_error, fresh.mean_squared_error);
       EXPECT_LT(RotationErrorDeg(p.truth, prepared.transform), 1.0) << ToString(method);
     }
+  }
+}
+
+// Points far beyond the correspondence distance take no part: a scan with a
+// cluster of them far off refines exactly as the scan without them.
+TEST(FineRegistration, PointsBeyondTheCorrespondenceDistanceDoNotMoveTheResult) {
+  const Problem p = MakeProblem(kTenDegrees);
+  FineSettings settings;
+  const auto target = FineTarget::Build(p.target, settings);
+  Points with_far(3, p.source.cols() + 40);
+  with_far.leftCols(p.source.cols()) = p.source;
+  Rng rng(7);
+  for (Eigen::Index i = p.source.cols(); i < with_far.cols(); ++i)
+    with_far.col(i) = Eigen::Vector3f(40.0f + static_cast<float>(rng.Uniform(-0.2, 0.2)),
+                                      -30.0f + static_cast<float>(rng.Uniform(-0.2, 0.2)),
+                                      25.0f + static_cast<float>(rng.Uniform(-0.2, 0.2)));
+  for (FineMethod method : {FineMethod::kGicp, FineMethod::kIcp}) {
+    settings.method = method;
+    const FineResult clean = RefineAlignment(p.source, *target, p.initial, settings);
+    const FineResult far = RefineAlignment(with_far, *target, p.initial, settings);
+    EXPECT_LT(RotationErrorDeg(clean.transform, far.transform), 1e-3) << ToString(method);
+    EXPECT_LT(TranslationError(clean.transform, far.transform), 1e-5) << ToString(method);
+    EXPECT_EQ(clean.iterations, far.iterations) << ToString(method);
+    EXPECT_NEAR(clean.mean_squared_error, far.mean_squared_error, 1e-9) << ToString(method);
+    EXPECT_LT(RotationErrorDeg(p.truth, far.transform), 1.0) << ToString(method);
   }
 }
 

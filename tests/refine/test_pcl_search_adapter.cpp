@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+#include <memory>
 #include <random>
+#include <vector>
 
 #include "pcl_search_adapter.h"
 
@@ -81,6 +84,44 @@ TEST(KdTreeSearch, RefusesRadiusSearchAndBadQueries) {
   EXPECT_THROW(ours.radiusSearch(pcl::PointXYZ(0, 0, 0), 0.5, indices, distances, 0), Error);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   EXPECT_THROW(ours.nearestKSearch(pcl::PointXYZ(nan, 0, 0), 1, indices, distances), Error);
+}
+
+// The bounded view answers as the shared tree within its radius, and "none"
+// (index 0, infinitely far: PCL drops the pair by its distance) beyond it.
+TEST(BoundedKdTreeSearch, AnswersAsTheSharedTreeWithinTheRadiusAndNoneBeyond) {
+  const auto cloud = RandomCloud(3000, 5);
+  auto shared = std::make_shared<KdTreeSearch>();
+  shared->setInputCloud(cloud);
+  const float radius = 0.08f;
+  const BoundedKdTreeSearch bounded(shared, radius);
+  EXPECT_EQ(bounded.getInputCloud(), cloud);
+  std::mt19937 rng(6);
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+  int inside = 0, outside = 0;
+  for (int i = 0; i < 400; ++i) {
+    const pcl::PointXYZ q(u(rng), u(rng), u(rng));
+    pcl::Indices a, b;
+    std::vector<float> da, db;
+    ASSERT_EQ(bounded.nearestKSearch(q, 1, a, da), 1);
+    ASSERT_EQ(shared->nearestKSearch(q, 1, b, db), 1);
+    if (db[0] <= radius * radius) {
+      ++inside;
+      EXPECT_EQ(a[0], b[0]);
+      EXPECT_EQ(da[0], db[0]);
+    } else {
+      ++outside;
+      EXPECT_EQ(a[0], 0);
+      EXPECT_EQ(da[0], std::numeric_limits<float>::infinity());
+    }
+  }
+  EXPECT_GT(inside, 0);
+  EXPECT_GT(outside, 0);
+  // k > 1 (no registration asks it of the target) is answered in full.
+  pcl::Indices indices;
+  std::vector<float> distances;
+  EXPECT_EQ(bounded.nearestKSearch(pcl::PointXYZ(5, 5, 5), 3, indices, distances), 3);
+  BoundedKdTreeSearch rebuilt(shared, radius);
+  EXPECT_THROW(rebuilt.setInputCloud(cloud), Error);
 }
 
 }  // namespace

@@ -63,12 +63,19 @@ void KdTree::Descend(int32_t node_index, float cell_distance, std::array<float, 
 }
 
 // Exact single-nearest search: a far cell is visited while it is closer than the best so far.
+// With a bound, only points closer than it count, and a cell beyond it is never
+// entered: a query far from every point ends after one descent.
 class KdTree::NearestSearch {
  public:
-  NearestSearch(const KdTree& tree, const Eigen::Vector3f& query) : tree_(tree), query_(query) {}
+  NearestSearch(const KdTree& tree, const Eigen::Vector3f& query)
+      : tree_(tree), query_(query), best_slot_(0) {}
+  NearestSearch(const KdTree& tree, const Eigen::Vector3f& query, float squared_bound)
+      : tree_(tree), query_(query), best_(squared_bound) {}
 
+  // Index -1 (at infinite distance) when a bound was given and no point lies within it.
   Neighbor Run() {
     Visit();
+    if (best_slot_ < 0) return {-1, std::numeric_limits<float>::infinity()};
     return {tree_.order_[static_cast<size_t>(best_slot_)], best_};
   }
 
@@ -91,7 +98,7 @@ class KdTree::NearestSearch {
   const KdTree& tree_;
   const Eigen::Vector3f query_;
   float best_ = std::numeric_limits<float>::infinity();
-  int32_t best_slot_ = 0;
+  int32_t best_slot_ = -1;
 };
 
 // Exact k-nearest search: a bounded max-heap of the best k so far; its top is
@@ -342,6 +349,18 @@ void KdTree::CheckQuery(const Eigen::Vector3f& query) const {
 Neighbor KdTree::Nearest(const Eigen::Vector3f& query) const {
   CheckQuery(query);
   return NearestSearch(*this, query).Run();
+}
+
+Neighbor KdTree::NearestWithin(const Eigen::Vector3f& query, float radius) const {
+  if (!(radius >= 0.0f) || !std::isfinite(radius))
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        "KdTree::NearestWithin: radius must be finite and >= 0, got " + std::to_string(radius));
+  CheckQuery(query);
+  // The search keeps points strictly closer than its bound: one ulp past r^2
+  // keeps those at exactly r.
+  const float bound = std::nextafter(radius * radius, std::numeric_limits<float>::infinity());
+  return NearestSearch(*this, query, bound).Run();
 }
 
 std::vector<Neighbor> KdTree::KNearest(const Eigen::Vector3f& query, int k) const {

@@ -7,10 +7,11 @@
 // Thread safety, checked against PCL 1.13's code: with setSearchMethodTarget(tree,
 // true) neither Registration::initCompute nor CorrespondenceEstimation::initCompute
 // calls tree->setInputCloud, and no point representation is set on it, so the
-// shared tree is only queried (KdTreeSearch answers from our immutable r3pm::KdTree,
-// which keeps no per-query state). GICP reads target_covariances_ only when they are non-empty,
-// and setInputTarget resets them, hence setTargetCovariances after it. The source
-// KD-tree, source covariances and Mahalanobis matrices belong to the per-call object.
+// shared tree is only queried: each call wraps it in its own BoundedKdTreeSearch,
+// which answers from our immutable r3pm::KdTree and keeps no per-query state. GICP reads
+// target_covariances_ only when they are non-empty, and setInputTarget resets them, hence
+// setTargetCovariances after it. The source KD-tree, source covariances and Mahalanobis matrices
+// belong to the per-call object.
 
 #include <cmath>
 #include <limits>
@@ -151,7 +152,7 @@ PclCloud::Ptr ToPcl(const Points& points) {
 
 struct FineTarget::Impl {
   PclCloud::ConstPtr cloud;
-  SearchTree::Ptr tree;                      // queried only, never rebuilt after Build
+  std::shared_ptr<KdTreeSearch> tree;        // queried only, never rebuilt after Build
   std::shared_ptr<Covariances> covariances;  // non-const only because PCL's setter wants it
   int covariance_neighbors = 0;
 };
@@ -237,7 +238,10 @@ FineResult Align(Registration& registration, const FineSource::Impl& source,
                  const FineSettings& settings) {
   registration.setInputSource(source.cloud);
   registration.setSearchMethodSource(source.tree, /*force_no_recompute=*/true);
-  registration.setSearchMethodTarget(target.tree, /*force_no_recompute=*/true);
+  registration.setSearchMethodTarget(
+      std::make_shared<BoundedKdTreeSearch>(
+          target.tree, static_cast<float>(settings.max_correspondence_distance)),
+      /*force_no_recompute=*/true);
   registration.setInputTarget(target.cloud);
   registration.setMaxCorrespondenceDistance(settings.max_correspondence_distance);
   registration.setMaximumIterations(settings.max_iterations);

@@ -10,7 +10,10 @@
 #include <pcl/search/kdtree.h>
 
 #include <algorithm>
+#include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "r3pm/common/error.h"
 #include "r3pm/geometry/kdtree.h"
@@ -72,6 +75,60 @@ class KdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
   }
 
   r3pm::KdTree tree_points_;
+
+ public:
+  const r3pm::KdTree& tree() const { return tree_points_; }
+};
+
+// One registration's view of a shared target tree: the nearest neighbour of each
+// correspondence query is looked for within the correspondence distance only.
+// GICP and ICP drop a pair beyond it whatever its distance, so a query that has
+// none within it is answered "none" (infinitely far) after one descent, where an
+// unbounded search of a point far off the part visits much of the tree. Built
+// per call around the shared tree (no copy); never given a cloud of its own.
+class BoundedKdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
+ public:
+  using Base = pcl::search::KdTree<pcl::PointXYZ>;
+  using Base::nearestKSearch;
+  using Base::radiusSearch;
+
+  BoundedKdTreeSearch(std::shared_ptr<const KdTreeSearch> target, float radius)
+      : target_(std::move(target)), radius_(radius) {
+    input_ = target_->getInputCloud();
+    indices_ = target_->getIndices();
+  }
+
+  void setInputCloud(const PointCloudConstPtr&,
+                     const IndicesConstPtr& = IndicesConstPtr()) override {
+    throw Error(ErrorCode::kInternal,
+                "BoundedKdTreeSearch: the shared target tree is never rebuilt");
+  }
+
+  int nearestKSearch(const pcl::PointXYZ& point, int k, pcl::Indices& k_indices,
+                     std::vector<float>& k_sqr_distances) const override {
+    if (k != 1) return target_->nearestKSearch(point, k, k_indices, k_sqr_distances);
+    const Neighbor n =
+        target_->tree().NearestWithin(Eigen::Vector3f(point.x, point.y, point.z), radius_);
+    // PCL reads an answer for every query; beyond the radius it is dropped by its distance.
+    k_indices.assign(1, n.index < 0 ? 0 : CloudIndex(n.index));
+    k_sqr_distances.assign(1, n.squared_distance);
+    return 1;
+  }
+
+  int radiusSearch(const pcl::PointXYZ&, double, pcl::Indices&, std::vector<float>&,
+                   unsigned int) const override {
+    throw Error(ErrorCode::kInternal, "BoundedKdTreeSearch: radius search is not provided");
+  }
+
+ private:
+  pcl::index_t CloudIndex(Eigen::Index tree_index) const {
+    const bool subset = indices_ != nullptr && !indices_->empty();
+    return subset ? (*indices_)[static_cast<size_t>(tree_index)]
+                  : static_cast<pcl::index_t>(tree_index);
+  }
+
+  std::shared_ptr<const KdTreeSearch> target_;
+  float radius_;
 };
 
 }  // namespace r3pm

@@ -28,6 +28,11 @@ class KdTree {
   explicit KdTree(Points points);
 
   Neighbor Nearest(const Eigen::Vector3f& query) const;
+  // The nearest of the points within `radius` (squared distance <= radius^2), or
+  // index -1 at infinite distance when there is none. Cheaper than Nearest for a query far from
+  // every point: the radius prunes from the start (ICP correspondences beyond their distance are
+  // dropped anyway).
+  Neighbor NearestWithin(const Eigen::Vector3f& query, float radius) const;
   // The k nearest, closest first (fewer if the tree holds fewer).
   std::vector<Neighbor> KNearest(const Eigen::Vector3f& query, int k) const;
   // The k nearest of those within `radius` (squared distance <= radius^2), closest
