@@ -197,6 +197,15 @@ TEST(KdTree, NearestAllOfNoQueriesIsEmpty) {
   EXPECT_TRUE(tree.NearestAll(Points(3, 0), 2).empty());
 }
 
+// Lattice queries moved half a step along x (exactly at radius 0.5 of the
+// lattice: counted as within) or along x and y (outside it).
+Points HalfStepOffLattice() {
+  Points moved = LatticeCloud(100, 10);
+  for (Eigen::Index j = 0; j < moved.cols(); ++j)
+    moved.col(j) += Eigen::Vector3f(0.5f, j % 2 ? 0.5f : 0.0f, 0.0f);
+  return moved;
+}
+
 // AnyWithin answers exactly "is the nearest point within the radius", for
 // queries on, near and far from the cloud, and at distances a lattice makes equal.
 void ExpectAnyWithinIsNearestWithin(const Points& points, const Points& queries, float radius) {
@@ -215,12 +224,7 @@ void ExpectAnyWithinIsNearestWithin(const Points& points, const Points& queries,
 TEST(KdTree, AnyWithinIsTheNearestPointWithinTheRadius) {
   ExpectAnyWithinIsNearestWithin(RandomCloud(3000, 31), RandomCloud(400, 32, 1.5), 0.05f);
   ExpectAnyWithinIsNearestWithin(RandomCloud(3000, 31), RandomCloud(400, 32, 1.5), 0.2f);
-  // Lattice queries moved half a step along x (exactly at the radius: counted)
-  // or along x and y (outside it).
-  Points moved = LatticeCloud(100, 10);
-  for (Eigen::Index j = 0; j < moved.cols(); ++j)
-    moved.col(j) += Eigen::Vector3f(0.5f, j % 2 ? 0.5f : 0.0f, 0.0f);
-  ExpectAnyWithinIsNearestWithin(LatticeCloud(1500, 9), moved, 0.5f);
+  ExpectAnyWithinIsNearestWithin(LatticeCloud(1500, 9), HalfStepOffLattice(), 0.5f);
   // A query on a point is within radius 0 of it; one far off is within 1 of none.
   const Points points = RandomCloud(100, 33);
   const KdTree tree(points);
@@ -258,11 +262,7 @@ TEST(KdTree, NearestWithinIsTheNearestPointCutAtTheRadius) {
                                              0.05f);
   ExpectNearestWithinIsNearestCutAtTheRadius(RandomCloud(3000, 41), RandomCloud(400, 42, 1.5),
                                              0.2f);
-  // Lattice queries half a step off along x lie exactly at the radius: found.
-  Points moved = LatticeCloud(100, 10);
-  for (Eigen::Index j = 0; j < moved.cols(); ++j)
-    moved.col(j) += Eigen::Vector3f(0.5f, j % 2 ? 0.5f : 0.0f, 0.0f);
-  ExpectNearestWithinIsNearestCutAtTheRadius(LatticeCloud(1500, 9), moved, 0.5f);
+  ExpectNearestWithinIsNearestCutAtTheRadius(LatticeCloud(1500, 9), HalfStepOffLattice(), 0.5f);
   const Points points = RandomCloud(100, 43);
   const KdTree tree(points);
   EXPECT_EQ(tree.NearestWithin(points.col(7), 0.0f).index, 7);

@@ -20,6 +20,14 @@
 
 namespace r3pm {
 
+// The cloud index of the tree's `tree_index`-th point: the tree holds the
+// cloud's points, or the subset `indices` names.
+inline pcl::index_t CloudIndexOf(const pcl::IndicesConstPtr& indices, Eigen::Index tree_index) {
+  const bool subset = indices != nullptr && !indices->empty();
+  return subset ? (*indices)[static_cast<size_t>(tree_index)]
+                : static_cast<pcl::index_t>(tree_index);
+}
+
 class KdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
  public:
   using Base = pcl::search::KdTree<pcl::PointXYZ>;
@@ -69,9 +77,7 @@ class KdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
 
  private:
   pcl::index_t CloudIndex(Eigen::Index tree_index) const {
-    const bool subset = indices_ != nullptr && !indices_->empty();
-    return subset ? (*indices_)[static_cast<size_t>(tree_index)]
-                  : static_cast<pcl::index_t>(tree_index);
+    return CloudIndexOf(indices_, tree_index);
   }
 
   r3pm::KdTree tree_points_;
@@ -122,9 +128,7 @@ class BoundedKdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
 
  private:
   pcl::index_t CloudIndex(Eigen::Index tree_index) const {
-    const bool subset = indices_ != nullptr && !indices_->empty();
-    return subset ? (*indices_)[static_cast<size_t>(tree_index)]
-                  : static_cast<pcl::index_t>(tree_index);
+    return CloudIndexOf(indices_, tree_index);
   }
 
   std::shared_ptr<const KdTreeSearch> target_;
