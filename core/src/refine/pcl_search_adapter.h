@@ -20,19 +20,39 @@
 
 namespace r3pm {
 
-// The cloud index of the tree's `tree_index`-th point: the tree holds the
-// cloud's points, or the subset `indices` names.
-inline pcl::index_t CloudIndexOf(const pcl::IndicesConstPtr& indices, Eigen::Index tree_index) {
-  const bool subset = indices != nullptr && !indices->empty();
-  return subset ? (*indices)[static_cast<size_t>(tree_index)]
-                : static_cast<pcl::index_t>(tree_index);
-}
-
-class KdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
+// What both adapters share: PCL's interface, cloud indices of the tree's
+// points (the whole cloud, or the subset PCL names), and no radius search:
+// neither GICP nor ICP asks for one, so it is refused rather than answered
+// approximately.
+class TreeBackedSearch : public pcl::search::KdTree<pcl::PointXYZ> {
  public:
   using Base = pcl::search::KdTree<pcl::PointXYZ>;
-  using Base::nearestKSearch;  // PCL's index-based overloads forward to ours
   using Base::radiusSearch;
+
+  int radiusSearch(const pcl::PointXYZ&, double, pcl::Indices&, std::vector<float>&,
+                   unsigned int) const override {
+    throw Error(ErrorCode::kInternal, std::string(name_) + ": radius search is not provided");
+  }
+
+ protected:
+  explicit TreeBackedSearch(const char* name) : name_(name) {}
+
+  pcl::index_t CloudIndex(Eigen::Index tree_index) const {
+    const bool subset = indices_ != nullptr && !indices_->empty();
+    return subset ? (*indices_)[static_cast<size_t>(tree_index)]
+                  : static_cast<pcl::index_t>(tree_index);
+  }
+
+ private:
+  const char* name_;
+};
+
+class KdTreeSearch final : public TreeBackedSearch {
+ public:
+  using Base::nearestKSearch;  // PCL's index-based overloads forward to ours
+
+  KdTreeSearch() : TreeBackedSearch("KdTreeSearch") {}
+  const r3pm::KdTree& tree() const { return tree_points_; }
 
   // Builds our tree only (not FLANN's): PCL calls this for the source cloud of every
   // request, and once for a CAD model's target.
@@ -69,21 +89,8 @@ class KdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
     return static_cast<int>(found.size());
   }
 
-  // Neither GICP nor ICP asks for a radius; refuse rather than answer approximately.
-  int radiusSearch(const pcl::PointXYZ&, double, pcl::Indices&, std::vector<float>&,
-                   unsigned int) const override {
-    throw Error(ErrorCode::kInternal, "KdTreeSearch: radius search is not provided");
-  }
-
  private:
-  pcl::index_t CloudIndex(Eigen::Index tree_index) const {
-    return CloudIndexOf(indices_, tree_index);
-  }
-
   r3pm::KdTree tree_points_;
-
- public:
-  const r3pm::KdTree& tree() const { return tree_points_; }
 };
 
 // One registration's view of a shared target tree: the nearest neighbour of each
@@ -92,14 +99,12 @@ class KdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
 // none within it is answered "none" (infinitely far) after one descent, where an
 // unbounded search of a point far off the part visits much of the tree. Built
 // per call around the shared tree (no copy); never given a cloud of its own.
-class BoundedKdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
+class BoundedKdTreeSearch final : public TreeBackedSearch {
  public:
-  using Base = pcl::search::KdTree<pcl::PointXYZ>;
   using Base::nearestKSearch;
-  using Base::radiusSearch;
 
   BoundedKdTreeSearch(std::shared_ptr<const KdTreeSearch> target, float radius)
-      : target_(std::move(target)), radius_(radius) {
+      : TreeBackedSearch("BoundedKdTreeSearch"), target_(std::move(target)), radius_(radius) {
     input_ = target_->getInputCloud();
     indices_ = target_->getIndices();
   }
@@ -121,16 +126,7 @@ class BoundedKdTreeSearch final : public pcl::search::KdTree<pcl::PointXYZ> {
     return 1;
   }
 
-  int radiusSearch(const pcl::PointXYZ&, double, pcl::Indices&, std::vector<float>&,
-                   unsigned int) const override {
-    throw Error(ErrorCode::kInternal, "BoundedKdTreeSearch: radius search is not provided");
-  }
-
  private:
-  pcl::index_t CloudIndex(Eigen::Index tree_index) const {
-    return CloudIndexOf(indices_, tree_index);
-  }
-
   std::shared_ptr<const KdTreeSearch> target_;
   float radius_;
 };
