@@ -99,6 +99,7 @@ MethodRun RunFromIdentity(FineMethod fine, const BenchPair& pair, const Prepared
   const Points source = Subsample(pair.source, settings.baseline_points, seed);
   FineSettings f = settings.from_identity;
   f.method = fine;
+  f.gicp_solver = GicpSolver::kBfgs;  // PCL's GICP, as a user of PCL would run it
   const FineResult r = RefineAlignment(source, *target.fine, Eigen::Matrix4f::Identity(), f);
   MethodRun run;
   run.transform = r.transform.cast<double>();
@@ -115,6 +116,7 @@ MethodRun RunFpfhGicp(const BenchPair& pair, const PreparedTarget& target,
   const Points source = Subsample(pair.source, settings.baseline_points, seed);
   FineSettings f = settings.r3pm.fine;
   f.method = FineMethod::kGicp;
+  f.gicp_solver = GicpSolver::kBfgs;  // PCL's pipeline end to end
   const FineResult r = RefineAlignment(source, *target.fine, global.transform.cast<float>(), f);
   MethodRun run;
   run.transform = r.transform.cast<double>();

@@ -8,6 +8,7 @@
 #include "r3pm/geometry/preprocess.h"
 #include "r3pm/hypotheses/verification.h"
 #include "r3pm/io/cloud_io.h"
+#include "r3pm/metrics/metrics.h"
 #include "r3pm/pipeline/registrar.h"
 #include "r3pm/synth/depth_camera.h"
 
@@ -68,21 +69,27 @@ void VerificationScore(benchmark::State& state, MicroWorld& world) {
   state.counters["viewpoint"] = verifier.has_viewpoint();
 }
 
-// From the truth turned end for end about the CAD's long axis (a flip start),
-// 256 points, 10 iterations, as the search probes.
+// From the truth shifted along the CAD's short axis, 10 iterations, as the
+// search probes; with PCL's BFGS (solver 0) or Gauss-Newton steps (solver 1).
 void HypothesisProbe(benchmark::State& state, MicroWorld& world) {
   const FrameInputs& in = Frame(world);
   const CadModel& cad = *world.Inputs(512).cad;
   FineSettings settings;
   settings.max_iterations = 10;
+  settings.gicp_solver = state.range(1) == 0 ? GicpSolver::kBfgs : GicpSolver::kGaussNewton;
   const auto source =
       FineSource::Build(in.fine.leftCols(static_cast<Eigen::Index>(state.range(0))), settings);
   Eigen::Matrix4f start = in.truth;
   start.topRightCorner<3, 1>() += 0.05f * cad.principal_axes.col(2);
+  FineResult r;
   for (auto _ : state) {
-    const FineResult r = RefineAlignment(*source, *cad.fine_target, start, settings);
+    r = RefineAlignment(*source, *cad.fine_target, start, settings);
     benchmark::DoNotOptimize(r.transform.data());
   }
+  state.counters["iterations"] = r.iterations;
+  state.counters["rre_deg"] =
+      RotationErrorDeg(r.transform.topLeftCorner<3, 3>().cast<double>(),
+                       in.truth.topLeftCorner<3, 3>().cast<double>());
 }
 
 void RegistrarOnFrame(benchmark::State& state, MicroWorld& world) {
@@ -122,10 +129,8 @@ void RegisterHypothesesBenchmarks(MicroWorld& world) {
       ->Arg(1)
       ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("hypothesis_probe", bind(HypothesisProbe))
-      ->ArgName("points")
-      ->Arg(128)
-      ->Arg(256)
-      ->Arg(1024)
+      ->ArgNames({"points", "solver"})
+      ->ArgsProduct({{128, 256, 1024}, {0, 1}})
       ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("registrar_depth_frame", bind(RegistrarOnFrame))
       ->Unit(benchmark::kMillisecond);

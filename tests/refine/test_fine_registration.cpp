@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
+#include <utility>
 #include <thread>
 #include <vector>
 
@@ -42,17 +44,27 @@ Problem MakeProblem(const Eigen::Matrix4f& perturbation, uint64_t seed = 1) {
 
 const Eigen::Matrix4f kTenDegrees = Pose(10.0, {1.0, 2.0, -1.0}, {0.03, -0.03, 0.028});  // 0.05
 
+// Both ways of minimising GICP's cost: PCL's BFGS passes and the Gauss-Newton steps.
+const GicpSolver kSolvers[] = {GicpSolver::kBfgs, GicpSolver::kGaussNewton};
+
+const char* Name(GicpSolver solver) {
+  return solver == GicpSolver::kBfgs ? "bfgs" : "gauss-newton";
+}
+
 TEST(FineRegistration, GicpConvergesFromTenDegreesAndFiveHundredths) {
   const Problem p = MakeProblem(kTenDegrees);
   ASSERT_NEAR(RotationErrorDeg(p.truth, p.initial), 10.0, 1e-3);
-  const FineSettings settings;  // the defaults the pipeline uses
+  FineSettings settings;  // the defaults the pipeline uses
   const auto target = FineTarget::Build(p.target, settings);
-  const FineResult result = RefineAlignment(p.source, *target, p.initial, settings);
-  EXPECT_TRUE(result.converged);
-  EXPECT_GT(result.iterations, 0);
-  EXPECT_LT(RotationErrorDeg(p.truth, result.transform), 0.5);
-  EXPECT_LT(TranslationError(p.truth, result.transform), 0.01);
-  EXPECT_LT(result.mean_squared_error, 1e-3);
+  for (const GicpSolver solver : kSolvers) {
+    settings.gicp_solver = solver;
+    const FineResult result = RefineAlignment(p.source, *target, p.initial, settings);
+    EXPECT_TRUE(result.converged) << Name(solver) << ", " << result.iterations << " iterations";
+    EXPECT_GT(result.iterations, 0);
+    EXPECT_LT(RotationErrorDeg(p.truth, result.transform), 0.5) << Name(solver);
+    EXPECT_LT(TranslationError(p.truth, result.transform), 0.01) << Name(solver);
+    EXPECT_LT(result.mean_squared_error, 1e-3) << Name(solver);
+  }
 }
 
 TEST(FineRegistration, GicpAlignsASimulatedPartialNoisyScan) {
@@ -67,11 +79,35 @@ TEST(FineRegistration, GicpAlignsASimulatedPartialNoisyScan) {
   const Eigen::Matrix4f scan_pose = Pose(-40.0, {1.0, 1.0, 0.2}, {-0.3, 0.2, 0.5});
   const Points source = Transform(scan_pose, SimulateScan(part, scan, 21).points);
   const Eigen::Matrix4f truth = scan_pose.inverse();
-  const FineSettings settings;
+  FineSettings settings;
   const auto target = FineTarget::Build(SampleSurfaceUniform(part, 3000, 22).points, settings);
-  const FineResult result = RefineAlignment(source, *target, kTenDegrees * truth, settings);
-  EXPECT_LT(RotationErrorDeg(truth, result.transform), 1.0);
-  EXPECT_LT(TranslationError(truth, result.transform), 0.02);
+  for (const GicpSolver solver : kSolvers) {
+    settings.gicp_solver = solver;
+    const FineResult result = RefineAlignment(source, *target, kTenDegrees * truth, settings);
+    EXPECT_LT(RotationErrorDeg(truth, result.transform), 1.0) << Name(solver);
+    EXPECT_LT(TranslationError(truth, result.transform), 0.02) << Name(solver);
+  }
+}
+
+// The Gauss-Newton steps minimise the same cost as PCL's passes: from the same
+// starts both end at the same pose, within the scan's own uncertainty.
+TEST(FineRegistration, GaussNewtonStepsEndWherePclsBfgsEnds) {
+  const Problem p = MakeProblem(kTenDegrees);
+  FineSettings bfgs;
+  const auto target = FineTarget::Build(p.target, bfgs);
+  const auto source = FineSource::Build(p.source, bfgs);
+  FineSettings gauss_newton = bfgs;
+  gauss_newton.gicp_solver = GicpSolver::kGaussNewton;
+  const Eigen::Matrix4f starts[] = {p.initial,
+                                    Pose(6.0, {0.0, 1.0, 1.0}, {0.02, 0.0, -0.01}) * p.truth,
+                                    Pose(-8.0, {1.0, 0.0, 0.3}, {-0.03, 0.02, 0.0}) * p.truth};
+  for (const Eigen::Matrix4f& start : starts) {
+    const FineResult a = RefineAlignment(*source, *target, start, bfgs);
+    const FineResult b = RefineAlignment(*source, *target, start, gauss_newton);
+    EXPECT_LT(RotationErrorDeg(a.transform, b.transform), 0.3);
+    EXPECT_LT(TranslationError(a.transform, b.transform), 0.005);
+    EXPECT_NEAR(b.mean_squared_error, a.mean_squared_error, 0.2 * a.mean_squared_error);
+  }
 }
 
 // The retry refines one scan from many starts: a prepared source must give what a
@@ -108,15 +144,19 @@ TEST(FineRegistration, PointsBeyondTheCorrespondenceDistanceDoNotMoveTheResult) 
     with_far.col(i) = Eigen::Vector3f(40.0f + static_cast<float>(rng.Uniform(-0.2, 0.2)),
                                       -30.0f + static_cast<float>(rng.Uniform(-0.2, 0.2)),
                                       25.0f + static_cast<float>(rng.Uniform(-0.2, 0.2)));
-  for (FineMethod method : {FineMethod::kGicp, FineMethod::kIcp}) {
+  for (const auto& [method, solver] : {std::pair{FineMethod::kGicp, GicpSolver::kBfgs},
+                                        std::pair{FineMethod::kGicp, GicpSolver::kGaussNewton},
+                                        std::pair{FineMethod::kIcp, GicpSolver::kBfgs}}) {
     settings.method = method;
+    settings.gicp_solver = solver;
+    const std::string what = std::string(ToString(method)) + " " + Name(solver);
     const FineResult clean = RefineAlignment(p.source, *target, p.initial, settings);
     const FineResult far = RefineAlignment(with_far, *target, p.initial, settings);
-    EXPECT_LT(RotationErrorDeg(clean.transform, far.transform), 1e-3) << ToString(method);
-    EXPECT_LT(TranslationError(clean.transform, far.transform), 1e-5) << ToString(method);
-    EXPECT_EQ(clean.iterations, far.iterations) << ToString(method);
-    EXPECT_NEAR(clean.mean_squared_error, far.mean_squared_error, 1e-9) << ToString(method);
-    EXPECT_LT(RotationErrorDeg(p.truth, far.transform), 1.0) << ToString(method);
+    EXPECT_LT(RotationErrorDeg(clean.transform, far.transform), 1e-3) << what;
+    EXPECT_LT(TranslationError(clean.transform, far.transform), 1e-5) << what;
+    EXPECT_EQ(clean.iterations, far.iterations) << what;
+    EXPECT_NEAR(clean.mean_squared_error, far.mean_squared_error, 1e-9) << what;
+    EXPECT_LT(RotationErrorDeg(p.truth, far.transform), 1.0) << what;
   }
 }
 
@@ -154,6 +194,7 @@ TEST(FineRegistration, ConcurrentCallsOnOneTargetMatchSequentialOnes) {
                        p.truth);
     FineSettings s = settings;
     s.method = i % 2 == 0 ? FineMethod::kGicp : FineMethod::kIcp;
+    s.gicp_solver = i == 2 ? GicpSolver::kGaussNewton : GicpSolver::kBfgs;
     requests.push_back(s);
   }
   std::vector<FineResult> sequential;
@@ -179,18 +220,21 @@ TEST(FineRegistration, OutOfReachGuessFailsQuietlyWithoutConverging) {
   FineSettings settings;
   const auto target = FineTarget::Build(p.target, settings);
   const Eigen::Matrix4f far = Pose(0.0, {0, 0, 1}, {10.0, 0.0, 0.0}) * p.truth;
-  for (const FineMethod method : {FineMethod::kGicp, FineMethod::kIcp}) {
+  for (const auto& [method, solver] : {std::pair{FineMethod::kGicp, GicpSolver::kBfgs},
+                                        std::pair{FineMethod::kGicp, GicpSolver::kGaussNewton},
+                                        std::pair{FineMethod::kIcp, GicpSolver::kBfgs}}) {
     settings.method = method;
+    settings.gicp_solver = solver;
     ::testing::internal::CaptureStderr();
     ::testing::internal::CaptureStdout();
     const FineResult result = RefineAlignment(p.source, *target, far, settings);
     const std::string err = ::testing::internal::GetCapturedStderr();
     const std::string out = ::testing::internal::GetCapturedStdout();
-    EXPECT_FALSE(result.converged) << ToString(method);
+    EXPECT_FALSE(result.converged) << ToString(method) << " " << Name(solver);
     EXPECT_TRUE(result.transform.allFinite());
     EXPECT_EQ(result.mean_squared_error, std::numeric_limits<double>::infinity());
-    EXPECT_EQ(err, "") << ToString(method);
-    EXPECT_EQ(out, "") << ToString(method);
+    EXPECT_EQ(err, "") << ToString(method) << " " << Name(solver);
+    EXPECT_EQ(out, "") << ToString(method) << " " << Name(solver);
   }
 }
 

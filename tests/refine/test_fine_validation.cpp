@@ -126,6 +126,7 @@ TEST_F(FineValidation, RejectsSettingsOutOfRange) {
              "euclidean_fitness_epsilon");
   expect_bad([](FineSettings& s) { s.covariance_neighbors = 2; }, "covariance_neighbors");
   expect_bad([](FineSettings& s) { s.method = static_cast<FineMethod>(7); }, "method");
+  expect_bad([](FineSettings& s) { s.gicp_solver = static_cast<GicpSolver>(5); }, "gicp_solver");
 }
 
 TEST_F(FineValidation, BuildRejectsEmptySmallAndNonFiniteTargets) {

@@ -31,6 +31,7 @@
 #include <pcl/registration/icp.h>
 #include <pcl/search/kdtree.h>
 
+#include "gauss_newton_gicp.h"
 #include "pcl_search_adapter.h"
 
 namespace r3pm {
@@ -41,7 +42,8 @@ using PclCloud = pcl::PointCloud<PclPoint>;
 using SearchTree = pcl::search::KdTree<PclPoint>;
 using Gicp = pcl::GeneralizedIterativeClosestPoint<PclPoint, PclPoint>;
 using Icp = pcl::IterativeClosestPoint<PclPoint, PclPoint>;
-using Covariances = Gicp::MatricesVector;
+static_assert(std::is_same_v<Covariances, Gicp::MatricesVector>,
+              "the covariances the header names are PCL's own type");
 
 // PCL keeps its iteration count protected; the result reports it.
 template <typename Registration>
@@ -81,6 +83,8 @@ void ValidateSettings(const FineSettings& s, const char* where) {
   if (s.method != FineMethod::kNone && s.method != FineMethod::kGicp &&
       s.method != FineMethod::kIcp)
     fail("method: unknown value " + std::to_string(static_cast<int>(s.method)));
+  if (s.gicp_solver != GicpSolver::kBfgs && s.gicp_solver != GicpSolver::kGaussNewton)
+    fail("gicp_solver: unknown value " + std::to_string(static_cast<int>(s.gicp_solver)));
   if (!Finite(s.max_correspondence_distance) || s.max_correspondence_distance <= 0.0)
     fail("max_correspondence_distance must be finite and > 0, got " +
          std::to_string(s.max_correspondence_distance));
@@ -159,6 +163,8 @@ struct FineTarget::Impl {
 
 FineTarget::FineTarget(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 FineTarget::~FineTarget() = default;
+const KdTree& FineTarget::tree() const { return impl_->tree->tree(); }
+const Covariances& FineTarget::covariances() const { return *impl_->covariances; }
 
 std::shared_ptr<const FineTarget> FineTarget::Build(const Points& target,
                                                     const FineSettings& settings) {
@@ -188,6 +194,9 @@ struct FineSource::Impl {
 
 FineSource::FineSource(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 FineSource::~FineSource() = default;
+const Points& FineSource::points() const { return impl_->points; }
+const Covariances* FineSource::covariances() const { return impl_->covariances.get(); }
+int FineSource::covariance_neighbors() const { return impl_->covariance_neighbors; }
 
 namespace {
 
@@ -300,6 +309,8 @@ FineResult RefineAlignment(const FineSource& source, const FineTarget& target,
                     " covariance neighbours, not for " + ToString(settings.method) + " with " +
                     std::to_string(settings.covariance_neighbors));
   if (settings.method == FineMethod::kGicp) {
+    if (settings.gicp_solver == GicpSolver::kGaussNewton)
+      return GaussNewtonGicp(source, target, initial, settings);
     CountingRegistration<Gicp> registration;
     return Align(registration, s, target.impl(), initial, settings);
   }

@@ -1,12 +1,14 @@
 #pragma once
 // Stage 4: local refinement (Generalized-ICP, or point-to-point ICP) from the
-// coarse estimate. PCL does the work; its templates live in one translation unit
-// behind this interface.
+// coarse estimate. PCL builds the covariances and runs ICP and its own GICP; its
+// templates live in one translation unit behind this interface.
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "r3pm/common/types.h"
+#include "r3pm/geometry/kdtree.h"
 
 namespace r3pm {
 
@@ -14,6 +16,11 @@ enum class FineMethod { kNone, kGicp, kIcp };
 const char* ToString(FineMethod method);
 FineMethod FineMethodFromString(
     const std::string& text);  // "gicp" | "icp" | "none"; throws otherwise
+
+// How GICP minimises its cost over each set of correspondences: one
+// Gauss-Newton step on the linearized cost (R3PM's), or PCL's BFGS passes
+// (the PCL baselines of r3pm-bench). docs/TUNING.md compares the two.
+enum class GicpSolver { kGaussNewton, kBfgs };
 
 // Distances are in the units of the clouds passed in; the pipeline passes clouds
 // normalized to the CAD model's unit sphere, so 0.1 means 10 % of the model radius.
@@ -30,7 +37,11 @@ struct FineSettings {
   int covariance_neighbors = 20;  // GICP: neighbours per local covariance (PCL's default)
   // GICP: converged when no rotation-matrix entry changes by more than this (~0.03 deg).
   double rotation_epsilon = 5e-4;
+  GicpSolver gicp_solver = GicpSolver::kGaussNewton;
 };
+
+// GICP's per-point covariances (PCL's estimator: singular values 1, 1, epsilon).
+using Covariances = std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>>;
 
 // What depends only on the CAD model (its cloud, KD-tree and GICP covariances),
 // built once when the CAD library loads and shared read-only by all requests.
@@ -42,6 +53,8 @@ class FineTarget {
   static std::shared_ptr<const FineTarget> Build(const Points& target,
                                                  const FineSettings& settings);
   ~FineTarget();
+  const KdTree& tree() const;  // over the target points, in their order
+  const Covariances& covariances() const;
   struct Impl;
   const Impl& impl() const { return *impl_; }
 
@@ -62,6 +75,9 @@ class FineSource {
   static std::shared_ptr<const FineSource> Build(const Points& source,
                                                  const FineSettings& settings);
   ~FineSource();
+  const Points& points() const;
+  const Covariances* covariances() const;  // null unless built for GICP
+  int covariance_neighbors() const;
   struct Impl;
   const Impl& impl() const { return *impl_; }
 
