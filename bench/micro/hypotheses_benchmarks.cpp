@@ -1,11 +1,13 @@
 // The hypotheses stage's parts on a simulated depth-camera frame of the bundled
 // bracket (the simulator's defaults, seed 1): building the verifier, scoring a
-// pose as a probe and in full, one probe's short GICP run, and the whole
+// pose as a probe and in full, one probe's short GICP run, the network's
+// farthest-point sample, and the whole
 // Registrar call on the frame.
 
 #include "micro_benchmarks.h"
 #include "r3pm/common/rigid.h"
 #include "r3pm/geometry/preprocess.h"
+#include "r3pm/geometry/sampling.h"
 #include "r3pm/hypotheses/verification.h"
 #include "r3pm/io/cloud_io.h"
 #include "r3pm/metrics/metrics.h"
@@ -92,6 +94,16 @@ void HypothesisProbe(benchmark::State& state, MicroWorld& world) {
                        in.truth.topLeftCorner<3, 3>().cast<double>());
 }
 
+// The network's sample as the registrar draws it: 512 of 4096 frame points.
+void FarthestPoints(benchmark::State& state, MicroWorld& world) {
+  const FrameInputs& in = Frame(world);
+  const Points pool = in.frame.points.leftCols(std::min<Eigen::Index>(4096, in.frame.size()));
+  for (auto _ : state) {
+    const std::vector<Eigen::Index> picked = FarthestPointIndices(pool, 512, 1);
+    benchmark::DoNotOptimize(picked.data());
+  }
+}
+
 void RegistrarOnFrame(benchmark::State& state, MicroWorld& world) {
   const FrameInputs& in = Frame(world);
   const CadModel& cad = *world.Inputs(512).cad;
@@ -131,6 +143,8 @@ void RegisterHypothesesBenchmarks(MicroWorld& world) {
   benchmark::RegisterBenchmark("hypothesis_probe", bind(HypothesisProbe))
       ->ArgNames({"points", "solver"})
       ->ArgsProduct({{128, 256, 1024}, {0, 1}})
+      ->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("farthest_points", bind(FarthestPoints))
       ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("registrar_depth_frame", bind(RegistrarOnFrame))
       ->Unit(benchmark::kMillisecond);

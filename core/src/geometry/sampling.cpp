@@ -136,27 +136,25 @@ std::vector<Eigen::Index> FarthestPointIndices(const Points& points, Eigen::Inde
   CheckFinite(points, "FarthestPointIndices");
 
   // Squared distance of each point to the chosen set; chosen points get -1 so
-  // that duplicates (distance 0) are never chosen twice.
-  std::vector<float> distance(static_cast<size_t>(count), std::numeric_limits<float>::infinity());
+  // that duplicates (distance 0) are never chosen twice. Coordinates and
+  // distances in separate arrays, so that each round's update and maximum vectorize.
+  const Eigen::ArrayXf x = points.row(0).transpose().array();
+  const Eigen::ArrayXf y = points.row(1).transpose().array();
+  const Eigen::ArrayXf z = points.row(2).transpose().array();
+  Eigen::ArrayXf distance = Eigen::ArrayXf::Constant(count, std::numeric_limits<float>::infinity());
   chosen.reserve(static_cast<size_t>(n));
   Rng rng(seed);
   auto current = static_cast<Eigen::Index>(rng.UniformInt(0, count - 1));
   for (Eigen::Index k = 0; k < n; ++k) {
     chosen.push_back(current);
-    distance[static_cast<size_t>(current)] = -1.0f;
-    const Eigen::Vector3f c = points.col(current);
-    Eigen::Index farthest = 0;
-    float farthest_distance = -std::numeric_limits<float>::infinity();
-    for (Eigen::Index i = 0; i < count; ++i) {
-      float& d = distance[static_cast<size_t>(i)];
-      const float to_current = (points.col(i) - c).squaredNorm();
-      if (to_current < d) d = to_current;
-      if (d > farthest_distance) {
-        farthest_distance = d;
-        farthest = i;
-      }
-    }
-    current = farthest;
+    distance[current] = -1.0f;
+    if (k + 1 == n) break;
+    distance = distance.min((x - x[current]).square() + (y - y[current]).square() +
+                            (z - z[current]).square());
+    // The first point at the largest distance, as a sequential scan would pick.
+    const float farthest = distance.maxCoeff();
+    const float* d = distance.data();
+    current = std::find(d, d + count, farthest) - d;
   }
   return chosen;
 }
