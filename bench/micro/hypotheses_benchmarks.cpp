@@ -89,9 +89,8 @@ void HypothesisProbe(benchmark::State& state, MicroWorld& world) {
     benchmark::DoNotOptimize(r.transform.data());
   }
   state.counters["iterations"] = r.iterations;
-  state.counters["rre_deg"] =
-      RotationErrorDeg(r.transform.topLeftCorner<3, 3>().cast<double>(),
-                       in.truth.topLeftCorner<3, 3>().cast<double>());
+  state.counters["rre_deg"] = RotationErrorDeg(r.transform.topLeftCorner<3, 3>().cast<double>(),
+                                               in.truth.topLeftCorner<3, 3>().cast<double>());
 }
 
 // The network's sample as the registrar draws it: 512 of 4096 frame points.

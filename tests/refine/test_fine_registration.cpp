@@ -3,8 +3,8 @@
 #include <cmath>
 #include <limits>
 #include <string>
-#include <utility>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "r3pm/common/random.h"
@@ -145,8 +145,8 @@ TEST(FineRegistration, PointsBeyondTheCorrespondenceDistanceDoNotMoveTheResult) 
                                       -30.0f + static_cast<float>(rng.Uniform(-0.2, 0.2)),
                                       25.0f + static_cast<float>(rng.Uniform(-0.2, 0.2)));
   for (const auto& [method, solver] : {std::pair{FineMethod::kGicp, GicpSolver::kBfgs},
-                                        std::pair{FineMethod::kGicp, GicpSolver::kGaussNewton},
-                                        std::pair{FineMethod::kIcp, GicpSolver::kBfgs}}) {
+                                       std::pair{FineMethod::kGicp, GicpSolver::kGaussNewton},
+                                       std::pair{FineMethod::kIcp, GicpSolver::kBfgs}}) {
     settings.method = method;
     settings.gicp_solver = solver;
     const std::string what = std::string(ToString(method)) + " " + Name(solver);
@@ -221,8 +221,8 @@ TEST(FineRegistration, OutOfReachGuessFailsQuietlyWithoutConverging) {
   const auto target = FineTarget::Build(p.target, settings);
   const Eigen::Matrix4f far = Pose(0.0, {0, 0, 1}, {10.0, 0.0, 0.0}) * p.truth;
   for (const auto& [method, solver] : {std::pair{FineMethod::kGicp, GicpSolver::kBfgs},
-                                        std::pair{FineMethod::kGicp, GicpSolver::kGaussNewton},
-                                        std::pair{FineMethod::kIcp, GicpSolver::kBfgs}}) {
+                                       std::pair{FineMethod::kGicp, GicpSolver::kGaussNewton},
+                                       std::pair{FineMethod::kIcp, GicpSolver::kBfgs}}) {
     settings.method = method;
     settings.gicp_solver = solver;
     ::testing::internal::CaptureStderr();

@@ -1,9 +1,8 @@
 #include "gauss_newton_gicp.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
-
-#include <Eigen/Geometry>
 
 namespace r3pm {
 namespace {
@@ -72,7 +71,7 @@ FineResult GaussNewtonGicp(const FineSource& source, const FineTarget& target,
               .inverse();
       const Eigen::Vector3d mr = m * (p - target_points.col(j).cast<double>());
       const Eigen::Matrix3d pm = CrossTimes(p, m);  // [p]x M
-      h_rr += CrossTimes(p, pm.transpose());  // [p]x M [p]x'
+      h_rr += CrossTimes(p, pm.transpose());        // [p]x M [p]x'
       h_rt += pm;
       h_tt += m;
       g_r += p.cross(mr);

@@ -163,8 +163,12 @@ struct FineTarget::Impl {
 
 FineTarget::FineTarget(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 FineTarget::~FineTarget() = default;
-const KdTree& FineTarget::tree() const { return impl_->tree->tree(); }
-const Covariances& FineTarget::covariances() const { return *impl_->covariances; }
+const KdTree& FineTarget::tree() const {
+  return impl_->tree->tree();
+}
+const Covariances& FineTarget::covariances() const {
+  return *impl_->covariances;
+}
 
 std::shared_ptr<const FineTarget> FineTarget::Build(const Points& target,
                                                     const FineSettings& settings) {
@@ -194,9 +198,15 @@ struct FineSource::Impl {
 
 FineSource::FineSource(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 FineSource::~FineSource() = default;
-const Points& FineSource::points() const { return impl_->points; }
-const Covariances* FineSource::covariances() const { return impl_->covariances.get(); }
-int FineSource::covariance_neighbors() const { return impl_->covariance_neighbors; }
+const Points& FineSource::points() const {
+  return impl_->points;
+}
+const Covariances* FineSource::covariances() const {
+  return impl_->covariances.get();
+}
+int FineSource::covariance_neighbors() const {
+  return impl_->covariance_neighbors;
+}
 
 namespace {
 
