@@ -29,7 +29,7 @@ bool Settled(const Eigen::Matrix4d& before, const Eigen::Matrix4d& after,
          change.topRightCorner<3, 1>().maxCoeff() < settings.transformation_epsilon;
 }
 
-// Rows of [p]x M: the cross product of p with each column of the symmetric M.
+// [p]x M, column by column: the cross product of p with each column of M.
 Eigen::Matrix3d CrossTimes(const Eigen::Vector3d& p, const Eigen::Matrix3d& m) {
   Eigen::Matrix3d out;
   for (int c = 0; c < 3; ++c) out.col(c) = p.cross(m.col(c));
