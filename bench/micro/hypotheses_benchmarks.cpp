@@ -71,7 +71,7 @@ void VerificationScore(benchmark::State& state, MicroWorld& world) {
   state.counters["viewpoint"] = verifier.has_viewpoint();
 }
 
-// From the truth shifted along the CAD's short axis, 10 iterations, as the
+// From the truth shifted by 0.05 along the CAD's long axis, 10 iterations, as the
 // search probes; with PCL's BFGS (solver 0) or Gauss-Newton steps (solver 1).
 void HypothesisProbe(benchmark::State& state, MicroWorld& world) {
   const FrameInputs& in = Frame(world);
