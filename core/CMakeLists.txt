@@ -42,7 +42,7 @@ r3pm_silence_gcc_avx512_false_positive(src/refine/pcl_registration.cpp)
 # Eigen's AVX-512 GEMM and packet code inlined here: GCC 12's '__Y' false positive
 # (root CMakeLists.txt).
 r3pm_silence_gcc_avx512_false_positive(
-  src/geometry/face_orientations.cpp src/geometry/point_pair_votes.cpp src/geometry/self_symmetry.cpp src/geometry/shape_signature.cpp
+  src/geometry/face_orientations.cpp src/geometry/point_pair_votes.cpp src/geometry/sampling.cpp src/geometry/self_symmetry.cpp src/geometry/shape_signature.cpp
   src/net/affinity.cpp
   src/net/context_hypotheses.cpp src/net/correspondences.cpp src/net/layers.cpp src/net/kabsch.cpp
   src/net/local_context.cpp src/net/param_net.cpp src/net/phi.cpp src/net/sinkhorn.cpp
