@@ -204,9 +204,6 @@ const Points& FineSource::points() const {
 const Covariances* FineSource::covariances() const {
   return impl_->covariances.get();
 }
-int FineSource::covariance_neighbors() const {
-  return impl_->covariance_neighbors;
-}
 
 namespace {
 

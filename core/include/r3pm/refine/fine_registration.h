@@ -77,7 +77,6 @@ class FineSource {
   ~FineSource();
   const Points& points() const;
   const Covariances* covariances() const;  // null unless built for GICP
-  int covariance_neighbors() const;
   struct Impl;
   const Impl& impl() const { return *impl_; }
 
