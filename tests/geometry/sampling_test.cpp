@@ -232,5 +232,25 @@ TEST(Select, KeepsNormalsAlignedAndRejectsBadIndex) {
   EXPECT_FALSE(Select(cloud, {1}).has_normals());
 }
 
+TEST(EvenlySpacedColumns, SpansARasterOrderedCloudAndKeepsItsOrder) {
+  // A 100 x 40 "depth frame" in row order: x is the column, y the row.
+  Points frame(3, 4000);
+  for (int i = 0; i < 4000; ++i)
+    frame.col(i) << static_cast<float>(i % 100), static_cast<float>(i / 100), 0;
+  const Points picked = EvenlySpacedColumns(frame, 256);
+  ASSERT_EQ(picked.cols(), 256);
+  // Every tenth of the rows holds its share of the subset, within one row's worth.
+  for (int band = 0; band < 10; ++band) {
+    const auto in_band =
+        (picked.row(1).array() >= 4.0f * band && picked.row(1).array() < 4.0f * (band + 1)).count();
+    EXPECT_NEAR(static_cast<double>(in_band), 25.6, 3.0) << "rows " << 4 * band << "..";
+  }
+  for (Eigen::Index i = 1; i < picked.cols(); ++i)  // the frame's order, no point twice
+    EXPECT_LT(picked(1, i - 1) * 100 + picked(0, i - 1), picked(1, i) * 100 + picked(0, i));
+  EXPECT_EQ(EvenlySpacedColumns(frame, 4000), frame);
+  EXPECT_EQ(EvenlySpacedColumns(frame, 5000).cols(), 4000);
+  EXPECT_THROW(EvenlySpacedColumns(frame, 0), Error);
+}
+
 }  // namespace
 }  // namespace r3pm

@@ -135,6 +135,32 @@ TEST(FeatureAffinity, IsMinusBetaTimesDistanceMinusAlpha) {
   }
 }
 
+TEST(FeatureAffinity, AFixedChannelProductGivesTheSameAffinity) {
+  const Eigen::MatrixXf fx = RandomMatrix(7, 5, 11, 1.0), fy = RandomMatrix(7, 6, 12, 1.0);
+  const MatchParameters params{2.5f, 0.75f};
+  const Eigen::MatrixXf expected = FeatureAffinity(fx, fy, params, 1);
+  for (const Eigen::Index fixed : {Eigen::Index{0}, Eigen::Index{4}, Eigen::Index{7}})
+    for (int threads : {1, 2}) {
+      Eigen::MatrixXf product(5, 6), log_m(5, 6);
+      FixedChannelProduct(fx, fy, fixed, product, threads);
+      EXPECT_TRUE(product.isApprox(fx.bottomRows(fixed).transpose() * fy.bottomRows(fixed)) ||
+                  fixed == 0);
+      FeatureAffinity(fx, fy, params, fixed, product, log_m, threads);
+      EXPECT_LT((log_m - expected).cwiseAbs().maxCoeff(), 1e-5f) << fixed << " fixed channels";
+    }
+}
+
+TEST(FeatureAffinity, RefusesAFixedChannelCountOrProductThatDoesNotFit) {
+  const Eigen::MatrixXf fx = RandomMatrix(7, 5, 11, 1.0), fy = RandomMatrix(7, 6, 12, 1.0);
+  Eigen::MatrixXf product(5, 6), log_m(5, 6);
+  EXPECT_THROW(FixedChannelProduct(fx, fy, 8, product, 1), Error);
+  EXPECT_THROW(FixedChannelProduct(fx, fy, -1, product, 1), Error);
+  Eigen::MatrixXf wrong(6, 5);
+  EXPECT_THROW(FixedChannelProduct(fx, fy, 4, wrong, 1), Error);
+  EXPECT_THROW(FeatureAffinity(fx, fy, {1.0f, 1.0f}, 4, wrong, log_m, 1), Error);
+  EXPECT_THROW(FeatureAffinity(fx, fy, {1.0f, 1.0f}, 4, product, wrong, 1), Error);
+}
+
 TEST(EstimateCorrespondences, WeightedMeanOfCadPointsAndRowMass) {
   Points cad(3, 3);
   cad << 0, 1, 0,  //

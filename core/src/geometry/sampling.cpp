@@ -175,6 +175,16 @@ std::vector<Eigen::Index> RandomIndices(Eigen::Index count, Eigen::Index n, uint
   return pool;
 }
 
+Points EvenlySpacedColumns(const Points& points, Eigen::Index count) {
+  if (count <= 0)
+    throw Error(ErrorCode::kInvalidArgument,
+                "EvenlySpacedColumns: count must be positive, got " + std::to_string(count));
+  if (points.cols() <= count) return points;
+  Points out(3, count);
+  for (Eigen::Index i = 0; i < count; ++i) out.col(i) = points.col(i * points.cols() / count);
+  return out;
+}
+
 PointCloud Select(const PointCloud& cloud, const std::vector<Eigen::Index>& indices) {
   const bool normals = cloud.has_normals();
   PointCloud out;

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "r3pm/common/error.h"
+#include "r3pm/geometry/sampling.h"
 
 namespace r3pm {
 namespace {
@@ -24,14 +25,6 @@ void Check(const Points& source, const Points& target, const TranslationVoteOpti
     fail("min_separation must be >= 3, got " + std::to_string(o.min_separation));
   if (o.max_source < 1 || o.max_target < 1) fail("max_source and max_target must be >= 1");
   if (o.max_cells < 27) fail("max_cells must be >= 27, got " + std::to_string(o.max_cells));
-}
-
-// Every stride-th column, at most `limit` of them.
-Points Strided(const Points& cloud, Eigen::Index limit) {
-  const Eigen::Index stride = (cloud.cols() + limit - 1) / limit;
-  Points out(3, (cloud.cols() + stride - 1) / stride);
-  for (Eigen::Index i = 0, j = 0; i < cloud.cols(); i += stride, ++j) out.col(j) = cloud.col(i);
-  return out;
 }
 
 // The vote space: a box of cells covering every pairwise difference.
@@ -124,8 +117,8 @@ int Chebyshev(const Eigen::Vector3i& a, const Eigen::Vector3i& b) {
 std::vector<TranslationPeak> VoteTranslations(const Points& source_in, const Points& target_in,
                                               const TranslationVoteOptions& options) {
   Check(source_in, target_in, options);
-  const Points source = Strided(source_in, options.max_source);
-  const Points target = Strided(target_in, options.max_target);
+  const Points source = EvenlySpacedColumns(source_in, options.max_source);
+  const Points target = EvenlySpacedColumns(target_in, options.max_target);
   const Grid grid = MakeGrid(source, target, options);
 
   // Both clouds in cell units, the source also shifted by the grid's origin, so

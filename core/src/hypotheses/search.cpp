@@ -209,7 +209,9 @@ SearchResult SearchHypotheses(const SearchInput& input, const FineSettings& fine
   const float step = static_cast<float>(fine.max_correspondence_distance);
   const double distinct_translation = step;
 
-  // The fine subset is a random sample: its first columns are one too.
+  // The fine subset's first columns: a random sample of a shuffled scan, the
+  // top rows of a depth frame (the subset keeps the scan's order). Spread
+  // evenly over the subset instead, they did no better (docs/TUNING.md).
   const Points probe_scan =
       input.scan.leftCols(std::min<Eigen::Index>(settings.probe_points, input.scan.cols()));
   const std::shared_ptr<const FineSource> probe_source = FineSource::Build(probe_scan, fine);

@@ -8,6 +8,7 @@
 
 #include "r3pm/common/error.h"
 #include "r3pm/geometry/neighbourhood.h"
+#include "r3pm/geometry/sampling.h"
 #include "r3pm/pipeline/cad_library.h"
 
 namespace r3pm {
@@ -38,13 +39,6 @@ float Median(std::vector<float> values) {
   if (values.empty()) return 0;
   std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
   return values[values.size() / 2];
-}
-
-Points Strided(const Points& points, Eigen::Index count) {
-  if (points.cols() <= count) return points;
-  Points out(3, count);
-  for (Eigen::Index i = 0; i < count; ++i) out.col(i) = points.col(i * points.cols() / count);
-  return out;
 }
 
 // A pose followed by the CAD's denormalization: the normalized scan into CAD
@@ -93,7 +87,10 @@ ScanNoise EstimateScanNoise(const KdTree& tree, int samples, int neighbours) {
 Verifier::Verifier(const Points& scan, const CadModel& cad,
                    const std::optional<Eigen::Vector3f>& sensor, double requested_tau,
                    Eigen::Index probe_points)
-    : cad_(cad), scan_(scan), probe_scan_(Strided(scan, probe_points)), scan_tree_(scan) {
+    : cad_(cad),
+      scan_(scan),
+      probe_scan_(EvenlySpacedColumns(scan, probe_points)),
+      scan_tree_(scan) {
   if (scan.cols() < 20 || !scan.allFinite())
     throw Error(ErrorCode::kInvalidArgument, "Verifier: needs at least 20 finite scan points");
   if (!(requested_tau > 0) || !std::isfinite(requested_tau))

@@ -78,9 +78,13 @@ CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
   NetWorkspace::Buffers& ws = workspace.buffers();
   const Eigen::Index n = source.cols(), m = cad.cols();
   auto features = ws.source_features.Shape(phi_dim + local_dim, n);
-  // Local context does not depend on the pose: once per call, from the source as given.
-  if (local_dim > 0)
+  // Local context does not depend on the pose: once per call, from the source
+  // as given, and so does its share of every iteration's affinity.
+  auto context_product = ws.context_product.Shape(local_dim > 0 ? n : 0, local_dim > 0 ? m : 0);
+  if (local_dim > 0) {
     LocalContextFeatures(layers_->local, source, threads, features.bottomRows(local_dim));
+    FixedChannelProduct(features, cad_features, local_dim, context_product, threads);
+  }
   auto assignment = ws.assignment.Shape(n, m);
   Points& moved = ws.moved_source;
   moved = source;
@@ -91,7 +95,8 @@ CoarseResult R3pmNet::Register(const Points& source, const Points& cad,
     const MatchParameters params =
         PredictMatchParameters(layers_->param, moved, cad, threads, ws.param);
     PhiFeatures(layers_->phi, moved, threads, ws.phi, features.topRows(phi_dim));
-    FeatureAffinity(features, cad_features, params, assignment, threads);
+    FeatureAffinity(features, cad_features, params, local_dim, context_product, assignment,
+                    threads);
     SinkhornInPlace(assignment, weights_.architecture.sinkhorn_iterations, threads);
     EstimateCorrespondences(assignment, cad, ws.correspondences);
     const Correspondences& c = ws.correspondences;

@@ -14,6 +14,7 @@ struct NetWorkspace::Buffers {
   ParamScratch param;
   ScratchMatrix source_features;  // D x N
   ScratchMatrix assignment;       // N x M: log affinity, then M in place
+  ScratchMatrix context_product;  // N x M: the local context's share of F_x^T F_y
   Correspondences correspondences;
   Points moved_source;
 };

@@ -29,6 +29,12 @@ std::vector<Eigen::Index> FarthestPointIndices(const Points& points, Eigen::Inde
 // order. Throws when n < 0 or n > count.
 std::vector<Eigen::Index> RandomIndices(Eigen::Index count, Eigen::Index n, uint64_t seed);
 
+// min(count, points.cols()) columns spread evenly over `points` in their
+// order (column i * cols / count): a subset of a raster-ordered depth frame,
+// or of a subsample that keeps the scan's order, spans the whole scan.
+// Throws kInvalidArgument on count <= 0.
+Points EvenlySpacedColumns(const Points& points, Eigen::Index count);
+
 // The cloud restricted to the given indices (normals kept when present).
 // Throws on an index outside the cloud.
 PointCloud Select(const PointCloud& cloud, const std::vector<Eigen::Index>& indices);

@@ -20,6 +20,21 @@ Eigen::MatrixXf FeatureAffinity(const Eigen::MatrixXf& source_features,
                                 const Eigen::MatrixXf& cad_features, MatchParameters params,
                                 int threads = 1);
 
+// F_x^T F_y over the bottom `rows` channels of both: channels that do not move
+// with the pose (the local context, 2/3 of the shipped model's D). Computed once
+// per registration, it leaves each coarse iteration's GEMM the other channels.
+// `product` must be J x K; 0 <= rows <= D.
+void FixedChannelProduct(const Eigen::Ref<const Eigen::MatrixXf>& source_features,
+                         const Eigen::Ref<const Eigen::MatrixXf>& cad_features, Eigen::Index rows,
+                         Eigen::Ref<Eigen::MatrixXf> product, int threads);
+// FeatureAffinity with the bottom `fixed_rows` channels' product given
+// (FixedChannelProduct of the same features in those channels).
+void FeatureAffinity(const Eigen::Ref<const Eigen::MatrixXf>& source_features,
+                     const Eigen::Ref<const Eigen::MatrixXf>& cad_features, MatchParameters params,
+                     Eigen::Index fixed_rows,
+                     const Eigen::Ref<const Eigen::MatrixXf>& fixed_product,
+                     Eigen::Ref<Eigen::MatrixXf> log_affinity, int threads);
+
 // Sinkhorn normalization with a slack row and column, as RPMNet's log-domain
 // sinkhorn(): the J x K matrix is padded with a zero row and column; each
 // iteration normalizes every non-slack row over all K+1 columns, then every
