@@ -91,6 +91,8 @@ void HypothesisProbe(benchmark::State& state, MicroWorld& world) {
   state.counters["iterations"] = r.iterations;
   state.counters["rre_deg"] = RotationErrorDeg(r.transform.topLeftCorner<3, 3>().cast<double>(),
                                                in.truth.topLeftCorner<3, 3>().cast<double>());
+  // What the CAD's correspondence grid holds (20 bytes each).
+  state.counters["grid_entries"] = static_cast<double>(cad.fine_target->grid().entries());
 }
 
 // The network's sample as the registrar draws it: 512 of 4096 frame points.

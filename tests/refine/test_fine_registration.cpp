@@ -94,6 +94,7 @@ TEST(FineRegistration, GicpAlignsASimulatedPartialNoisyScan) {
 TEST(FineRegistration, GaussNewtonStepsEndWherePclsBfgsEnds) {
   const Problem p = MakeProblem(kTenDegrees);
   FineSettings bfgs;
+  bfgs.gicp_solver = GicpSolver::kBfgs;
   const auto target = FineTarget::Build(p.target, bfgs);
   const auto source = FineSource::Build(p.source, bfgs);
   FineSettings gauss_newton = bfgs;
@@ -107,6 +108,34 @@ TEST(FineRegistration, GaussNewtonStepsEndWherePclsBfgsEnds) {
     EXPECT_LT(RotationErrorDeg(a.transform, b.transform), 0.3);
     EXPECT_LT(TranslationError(a.transform, b.transform), 0.005);
     EXPECT_NEAR(b.mean_squared_error, a.mean_squared_error, 0.2 * a.mean_squared_error);
+  }
+}
+
+// The target's correspondence grid serves only its own distance; at another
+// the KD-tree answers, and the two find the same correspondences.
+TEST(FineRegistration, GaussNewtonStepsFindTheSameCorrespondencesByGridAndByTree) {
+  const Problem p = MakeProblem(kTenDegrees);
+  FineSettings settings;
+  FineSettings other = settings;
+  other.max_correspondence_distance = 1.5 * settings.max_correspondence_distance;
+  const auto by_grid = FineTarget::Build(p.target, settings);
+  const auto by_tree = FineTarget::Build(p.target, other);
+  ASSERT_EQ(by_grid->grid().radius(), static_cast<float>(settings.max_correspondence_distance));
+  ASSERT_GT(by_grid->grid().entries(), 0u);
+  // A distance too wide for a grid leaves the tree to answer; the target still builds.
+  FineSettings wide = settings;
+  wide.max_correspondence_distance = 1e4;
+  EXPECT_EQ(FineTarget::Build(p.target, wide)->grid().entries(), 0u);
+  const auto source = FineSource::Build(p.source, settings);
+  for (const Eigen::Matrix4f& start :
+       {p.initial, Eigen::Matrix4f(Pose(6.0, {0.0, 1.0, 1.0}, {0.02, 0.0, -0.01}) * p.truth)}) {
+    const FineResult a = RefineAlignment(*source, *by_grid, start, settings);
+    const FineResult b = RefineAlignment(*source, *by_tree, start, settings);
+    EXPECT_LT(RotationErrorDeg(a.transform, b.transform), 1e-3);
+    EXPECT_LT(TranslationError(a.transform, b.transform), 1e-5);
+    EXPECT_EQ(a.iterations, b.iterations);
+    EXPECT_NEAR(a.mean_squared_error, b.mean_squared_error, 1e-6 * a.mean_squared_error);
+    EXPECT_LT(RotationErrorDeg(p.truth, a.transform), 1.0);
   }
 }
 

@@ -46,6 +46,11 @@ FineResult GaussNewtonGicp(const FineSource& source, const FineTarget& target,
   const Points& target_points = tree.points();
   const Covariances& target_cov = target.covariances();
   const float radius = static_cast<float>(settings.max_correspondence_distance);
+  // The target's grid answers at its own radius; another radius asks the tree.
+  const RadiusGrid* grid = target.grid().radius() == radius ? &target.grid() : nullptr;
+  const auto nearest = [&](const Eigen::Vector3f& q) {
+    return grid ? grid->NearestWithin(q) : tree.NearestWithin(q, radius);
+  };
   // Fewer pairs leave the six unknowns of the step underdetermined.
   constexpr int kMinimumPairs = 6;
 
@@ -63,7 +68,7 @@ FineResult GaussNewtonGicp(const FineSource& source, const FineTarget& target,
     int pairs = 0;
     for (Eigen::Index i = 0; i < points.cols(); ++i) {
       const Eigen::Vector3d p = rotation * points.col(i).cast<double>() + translation;
-      const Eigen::Index j = tree.NearestWithin(p.cast<float>(), radius).index;
+      const Eigen::Index j = nearest(p.cast<float>()).index;
       if (j < 0) continue;
       const Eigen::Matrix3d m =
           (target_cov[static_cast<size_t>(j)] +
@@ -110,7 +115,7 @@ FineResult GaussNewtonGicp(const FineSource& source, const FineTarget& target,
   double sum = 0.0;
   int within = 0;
   for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    const Neighbor n = tree.NearestWithin(rotation * points.col(i) + translation, radius);
+    const Neighbor n = nearest(rotation * points.col(i) + translation);
     if (n.index < 0) continue;
     sum += n.squared_distance;
     ++within;

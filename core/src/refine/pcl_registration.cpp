@@ -159,6 +159,7 @@ struct FineTarget::Impl {
   std::shared_ptr<KdTreeSearch> tree;        // queried only, never rebuilt after Build
   std::shared_ptr<Covariances> covariances;  // non-const only because PCL's setter wants it
   int covariance_neighbors = 0;
+  RadiusGrid grid;
 };
 
 FineTarget::FineTarget(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -168,6 +169,9 @@ const KdTree& FineTarget::tree() const {
 }
 const Covariances& FineTarget::covariances() const {
   return *impl_->covariances;
+}
+const RadiusGrid& FineTarget::grid() const {
+  return impl_->grid;
 }
 
 std::shared_ptr<const FineTarget> FineTarget::Build(const Points& target,
@@ -184,6 +188,13 @@ std::shared_ptr<const FineTarget> FineTarget::Build(const Points& target,
   TargetCovarianceEstimator estimator;
   impl->covariances = std::make_shared<Covariances>(
       estimator.Estimate(impl->cloud, impl->tree, settings.covariance_neighbors));
+  // A distance wide against the sample's spacing lists too much for a grid;
+  // the KD-tree answers the same, only slower.
+  try {
+    impl->grid = RadiusGrid(target, static_cast<float>(settings.max_correspondence_distance));
+  } catch (const Error&) {
+    impl->grid = RadiusGrid();
+  }
   return std::shared_ptr<const FineTarget>(new FineTarget(std::move(impl)));
 }
 

@@ -9,6 +9,7 @@
 
 #include "r3pm/common/types.h"
 #include "r3pm/geometry/kdtree.h"
+#include "r3pm/geometry/radius_grid.h"
 
 namespace r3pm {
 
@@ -54,6 +55,9 @@ class FineTarget {
                                                  const FineSettings& settings);
   ~FineTarget();
   const KdTree& tree() const;  // over the target points, in their order
+  // The same points at settings.max_correspondence_distance: the correspondences
+  // of R3PM's GICP when a request keeps that distance.
+  const RadiusGrid& grid() const;
   const Covariances& covariances() const;
   struct Impl;
   const Impl& impl() const { return *impl_; }
