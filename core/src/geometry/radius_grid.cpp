@@ -76,10 +76,11 @@ RadiusGrid::RadiusGrid(const Points& points, float radius) : radius_(radius), si
     if (total > kMaxEntries) break;
   }
   if (total > kMaxEntries || total > kMaxMeanList * listed)
-    throw Error(ErrorCode::kInvalidArgument,
-                "RadiusGrid: the radius " + std::to_string(radius) + " is too wide for a grid over these " +
-                    std::to_string(points.cols()) + " points (" + std::to_string(total) +
-                    " candidates in " + std::to_string(listed) + " cells)");
+    throw Error(ErrorCode::kInvalidArgument, "RadiusGrid: the radius " + std::to_string(radius) +
+                                                 " is too wide for a grid over these " +
+                                                 std::to_string(points.cols()) + " points (" +
+                                                 std::to_string(total) + " candidates in " +
+                                                 std::to_string(listed) + " cells)");
   begin_[static_cast<size_t>(cells)] = static_cast<uint32_t>(total);
   std::vector<std::pair<float, int32_t>> slots(total);
   std::vector<uint32_t> next(begin_.begin(), begin_.end() - 1);
@@ -114,7 +115,8 @@ Neighbor RadiusGrid::NearestWithin(const Eigen::Vector3f& query) const {
     cell += static_cast<int64_t>(u) * stride;
     stride *= dims_[static_cast<size_t>(a)];
   }
-  const uint32_t begin = begin_[static_cast<size_t>(cell)], end = begin_[static_cast<size_t>(cell) + 1];
+  const uint32_t begin = begin_[static_cast<size_t>(cell)],
+                 end = begin_[static_cast<size_t>(cell) + 1];
   const float qx = query.x(), qy = query.y(), qz = query.z();
   float best = radius_ * radius_;
   // A candidate lies at least its distance from the centre minus the half
