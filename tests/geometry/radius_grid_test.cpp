@@ -36,7 +36,10 @@ void ExpectSameAsTheTree(const Points& points, float radius, const Points& queri
     ASSERT_EQ(got.index < 0, expected.index < 0) << "query " << i;
     if (got.index < 0) continue;
     ++found;
-    EXPECT_EQ(got.squared_distance, expected.squared_distance) << "query " << i;
+    // Within rounding: the two loops may contract their sums into FMAs differently.
+    EXPECT_NEAR(got.squared_distance, expected.squared_distance,
+                1e-6f * expected.squared_distance + 1e-12f)
+        << "query " << i;
     EXPECT_NEAR((points.col(got.index) - queries.col(i)).squaredNorm(), got.squared_distance,
                 1e-5f * got.squared_distance + 1e-12f);
   }
